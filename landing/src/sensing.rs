@@ -1,0 +1,396 @@
+//! The Rolling Spider's altitude sensing chain, as the Parrot support package models it
+//! (MathWorks' `asbQuadcopter` parameter scripts, summarised in `shared/NOTES.md`, "The Parrot
+//! model's sensors, estimator and motors"):
+//!
+//! ```text
+//! true z, az --> sonar (noise, 0.44 m floor), accelerometer (noise)
+//!            --> sensor delay (`delay` samples)
+//!            --> Kalman filter on [z, vz] driven by az, measuring the sonar --> z_est, vz_est
+//! ```
+//!
+//! One call of [`Sensing::step`] is one sample period `Ts` (the controller's, 5 ms). It samples
+//! the true altitude and acceleration of the plant at `t_j` and returns what the controller can
+//! use at `t_{j+1}`: the readings of the plant at `t_{j+1-delay}` and the estimate after
+//! processing them. A fixed-step co-simulation exchanges values only at communication points, so
+//! a reading taken at `t_j` cannot reach the controller before `t_{j+1}`: that one-step
+//! exchange *is* the support package's one-sample sensor delay (`Sensors.sensorDelay = 1`);
+//! `delay > 1` adds `delay - 1` samples in a delay line. Before the first reading has come
+//! through, the outputs are the exact initial readings (the vehicle starts at rest at a known
+//! altitude, as the Simulink model's initial conditions).
+//!
+//! The filter (the support package's `Estimator.alt.kf`), with `A = [1 Ts; 0 1]`,
+//! `B = [Ts^2/2; Ts]`, `G = [0; 1]`, `H = [1 0]`, for each reading `(y_j, a_j)`:
+//!
+//! ```text
+//! predict:  x- = A x + B a_{j-1},        P- = A P A' + G Q G'
+//! update:   if |y_j - x-[0]| <= outlier_max:
+//!               K = P- H' / (H P- H' + R),  x = x- + K (y_j - x-[0]),  P = (I - K H) P-
+//!           else x = x-, P = P-   (the reading is an outlier: not used)
+//! ```
+//!
+//! i.e. the acceleration drives the prediction from one reading to the next (Simulink's
+//! discrete Kalman filter with input `u[n]`: `x[n+1|n] = A x[n|n] + B u[n]`), and the estimate
+//! reported is the filtered `x[n|n]`. The accelerometer is modelled as measuring the vertical
+//! kinematic acceleration (gravity already removed, as the support package's estimator does
+//! with the attitude before its altitude filter); in this one-dimensional model there is no
+//! attitude to get wrong.
+//!
+//! Noise is white and Gaussian, drawn from ChaCha8 (`rand_chacha`, value-stable across
+//! platforms) seeded with [`SensorConfig::seed`], through the Box-Muller transform computed
+//! with the pure-Rust `libm` (so the same seed gives the same bits on every platform, not only
+//! on this one). One draw per sample gives both noises (the cosine branch to the sonar, the sine
+//! branch to the accelerometer), so the generator's position is the number of samples taken.
+
+use crate::error::{Error, Result};
+use nalgebra::{Matrix2, Vector2};
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+
+/// The sensing chain's parameters. Every default is the Rolling Spider's, with its source.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorConfig {
+    /// Sample period Ts [s]: 0.005 s, the support package's 200 Hz sample time of sensors,
+    /// estimator and controller.
+    pub sample_time: f64,
+    /// Standard deviation of the sonar's white noise [m]: 0.02 m, **our choice**: the support
+    /// package's scripts give no sonar noise. Ultrasonic rangefinders resolve a few mm to 1 cm
+    /// at 0.5-2 m; a quadrotor altitude filter published for a sonar (WAVELab's Pelican height
+    /// estimator) assumes 0.05 m (R = 0.0025 m^2). 2 cm sits between the two; the estimator's
+    /// own R = 0.1 m^2 (0.32 m) is a deliberately distrustful tuning, not a sensor figure.
+    pub sonar_noise: f64,
+    /// The sonar's lowest reading [m]: 0.44 m (`Sensors.altSensorMin`); below it the sonar
+    /// reads 0.44 m.
+    pub sonar_min: f64,
+    /// Standard deviation of the z accelerometer's white noise per sample [m/s^2]: 0.273 m/s^2,
+    /// from the band-limited white noise power 0.8 x 0.0215786550496705^2 (m/s^2)^2 s of
+    /// `sensorsVars.m` over the 0.005 s sample time (variance = power / Ts).
+    pub accel_noise: f64,
+    /// Sensor delay [samples], >= 1: 1 (`Sensors.sensorDelay = 1`). The controller at `t_k`
+    /// sees the plant as it was at `t_{k-delay}`.
+    pub delay: usize,
+    /// Process noise Q on the velocity [(m/s)^2]: 0.0005 (`Estimator.alt.kf.Q`, `G = [0; 1]`).
+    pub process_noise: f64,
+    /// Measurement noise R of the sonar [m^2]: 0.1 (`Estimator.alt.kf.R`).
+    pub measurement_noise: f64,
+    /// Sonar readings further than this from the predicted altitude are rejected [m]: 0.3 m
+    /// (`Estimator.alt.deltaSonarToCurrentMax`).
+    pub outlier_max: f64,
+    /// Noise on (true) or off: off, the readings are exact (floor and delay still apply).
+    pub noise: bool,
+    /// Seed of the noise: the same seed gives the same noise on every platform and thread.
+    pub seed: u64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self::rolling_spider()
+    }
+}
+
+/// The largest sensor delay accepted [samples].
+pub const MAX_DELAY: usize = 1000;
+
+fn in_range(name: &'static str, x: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Result<()> {
+    let above = if lo_open { x > lo } else { x >= lo };
+    if x.is_finite() && above && x <= hi {
+        Ok(())
+    } else {
+        let open = if lo_open { "(" } else { "[" };
+        Err(Error::range(name, x, format!("must be in {open}{lo}, {hi}] {unit}").trim_end().to_string()))
+    }
+}
+
+impl SensorConfig {
+    /// The Rolling Spider's sensing chain (the defaults listed on the fields), noise on, seed 0.
+    pub fn rolling_spider() -> Self {
+        SensorConfig {
+            sample_time: 0.005,
+            sonar_noise: 0.02,
+            sonar_min: 0.44,
+            accel_noise: 0.273,
+            delay: 1,
+            process_noise: 0.0005,
+            measurement_noise: 0.1,
+            outlier_max: 0.3,
+            noise: true,
+            seed: 0,
+        }
+    }
+
+    /// Checks every field; the error names the first bad one and its allowed range.
+    pub fn validate(&self) -> Result<()> {
+        in_range("sample_time", self.sample_time, 0.0, 1.0, true, "s")?;
+        in_range("sonar_noise", self.sonar_noise, 0.0, 10.0, false, "m")?;
+        in_range("sonar_min", self.sonar_min, 0.0, 100.0, false, "m")?;
+        in_range("accel_noise", self.accel_noise, 0.0, 100.0, false, "m/s^2")?;
+        if !(1..=MAX_DELAY).contains(&self.delay) {
+            return Err(Error::range(
+                "delay",
+                self.delay as f64,
+                format!("must be in [1, {MAX_DELAY}] samples"),
+            ));
+        }
+        in_range("process_noise", self.process_noise, 0.0, 1e3, false, "(m/s)^2")?;
+        in_range("measurement_noise", self.measurement_noise, 0.0, 1e3, true, "m^2")?;
+        in_range("outlier_max", self.outlier_max, 0.0, 1e3, true, "m")
+    }
+}
+
+/// One sample of the raw sensors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading {
+    /// Sonar altitude [m] (>= `sonar_min`).
+    pub z_sonar: f64,
+    /// Accelerometer, vertical acceleration [m/s^2].
+    pub az_imu: f64,
+}
+
+/// What the chain delivers to the controller at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensingOutput {
+    /// The delayed sonar reading [m].
+    pub z_sonar: f64,
+    /// The delayed accelerometer reading [m/s^2].
+    pub az_imu: f64,
+    /// Estimated altitude [m].
+    pub z_est: f64,
+    /// Estimated vertical velocity [m/s].
+    pub vz_est: f64,
+}
+
+/// The altitude Kalman filter on x = [z, vz] (see the module docs for its equations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kalman {
+    /// The estimate x = [z, vz] [m, m/s].
+    pub x: Vector2<f64>,
+    /// Its covariance P.
+    pub p: Matrix2<f64>,
+    /// The acceleration of the previous reading, which drives the next prediction [m/s^2].
+    pub a_prev: f64,
+}
+
+impl Kalman {
+    /// A filter at the exactly known state (z, vz) with acceleration `a` (P = 0).
+    pub fn at_rest(z: f64, vz: f64, a: f64) -> Self {
+        Kalman {
+            x: Vector2::new(z, vz),
+            p: Matrix2::zeros(),
+            a_prev: a,
+        }
+    }
+
+    /// One reading: predict over `ts` with the previous acceleration, then update with the
+    /// sonar `y` unless it lies further than `outlier_max` from the prediction. Returns whether
+    /// the reading was used.
+    pub fn process(&mut self, r: Reading, ts: f64, q: f64, rm: f64, outlier_max: f64) -> bool {
+        let a = Matrix2::new(1.0, ts, 0.0, 1.0);
+        let b = Vector2::new(0.5 * ts * ts, ts);
+        let x = a * self.x + b * self.a_prev;
+        let mut p = a * self.p * a.transpose();
+        p[(1, 1)] += q;
+        self.a_prev = r.az_imu;
+        let innovation = r.z_sonar - x[0];
+        if innovation.abs() > outlier_max {
+            self.x = x;
+            self.p = p;
+            return false;
+        }
+        let k = p.column(0) / (p[(0, 0)] + rm);
+        self.x = x + k * innovation;
+        // (I - K H) P with H = [1 0].
+        let kh = Matrix2::new(k[0], 0.0, k[1], 0.0);
+        self.p = (Matrix2::identity() - kh) * p;
+        true
+    }
+}
+
+/// Seeded Gaussian noise: ChaCha8 and Box-Muller (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Noise {
+    rng: ChaCha8Rng,
+}
+
+impl Noise {
+    /// The generator for `seed`, at its start.
+    pub fn new(seed: u64) -> Self {
+        Noise {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// The generator for `seed` after `word_pos` 32-bit words ([`Noise::word_pos`]).
+    pub fn at(seed: u64, word_pos: u128) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_word_pos(word_pos);
+        Noise { rng }
+    }
+
+    /// The generator's position in its stream [32-bit words].
+    pub fn word_pos(&self) -> u128 {
+        self.rng.get_word_pos()
+    }
+
+    /// A uniform number in [0, 1) with 53 random bits.
+    fn uniform(&mut self) -> f64 {
+        (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Two independent standard normal numbers (Box-Muller, `libm`).
+    pub fn pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
+        let u2 = self.uniform();
+        let radius = libm::sqrt(-2.0 * libm::log(u1));
+        let angle = 2.0 * std::f64::consts::PI * u2;
+        (radius * libm::cos(angle), radius * libm::sin(angle))
+    }
+}
+
+/// The whole chain: sensors, delay line, estimator, and the noise generator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensing {
+    config: SensorConfig,
+    noise: Noise,
+    /// The `delay - 1` readings taken but not yet delivered, oldest first.
+    line: VecDeque<Reading>,
+    kalman: Kalman,
+    out: SensingOutput,
+}
+
+/// Everything that changes while the chain runs (for FMU states).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensingState {
+    /// The noise generator's position [32-bit words].
+    pub noise_word_pos: u128,
+    /// Readings in the delay line, oldest first (`delay - 1` of them).
+    pub line: Vec<Reading>,
+    /// The filter.
+    pub kalman: Kalman,
+    /// The last output.
+    pub out: SensingOutput,
+}
+
+impl Sensing {
+    /// The chain for a vehicle at altitude `z0` [m] with velocity `vz0` [m/s] and acceleration
+    /// `az0` [m/s^2]: the estimate starts there exactly, and the delay line holds exact readings
+    /// of that state.
+    pub fn new(config: SensorConfig, z0: f64, vz0: f64, az0: f64) -> Result<Self> {
+        config.validate()?;
+        for (name, x) in [("z0", z0), ("vz0", vz0), ("az0", az0)] {
+            if !x.is_finite() {
+                return Err(Error::range(name, x, "must be finite"));
+            }
+        }
+        let first = Reading {
+            z_sonar: z0.max(config.sonar_min),
+            az_imu: az0,
+        };
+        let kalman = Kalman::at_rest(z0, vz0, az0);
+        let mut line = VecDeque::with_capacity(config.delay);
+        line.extend(std::iter::repeat_n(first, config.delay - 1));
+        Ok(Sensing {
+            config,
+            noise: Noise::new(config.seed),
+            line,
+            kalman,
+            out: SensingOutput {
+                z_sonar: first.z_sonar,
+                az_imu: first.az_imu,
+                z_est: z0,
+                vz_est: vz0,
+            },
+        })
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &SensorConfig {
+        &self.config
+    }
+
+    /// The current output (after [`Sensing::new`]: the exact initial state).
+    pub fn output(&self) -> SensingOutput {
+        self.out
+    }
+
+    /// The raw sensors sampling the true altitude `z` [m] and acceleration `az` [m/s^2]:
+    /// noise added, then the sonar floored at `sonar_min`.
+    pub fn read(&mut self, z: f64, az: f64) -> Reading {
+        let c = &self.config;
+        let (nz, na) = if c.noise { self.noise.pair() } else { (0.0, 0.0) };
+        Reading {
+            z_sonar: (z + c.sonar_noise * nz).max(c.sonar_min),
+            az_imu: az + c.accel_noise * na,
+        }
+    }
+
+    /// One sample period: reads the plant's true `z` [m] and `az` [m/s^2] (at the start of the
+    /// period), and returns the output at its end (see the module docs). A non-finite input
+    /// is refused and leaves the chain unchanged.
+    pub fn step(&mut self, z: f64, az: f64) -> Result<SensingOutput> {
+        if !z.is_finite() {
+            return Err(Error::range("z", z, "must be finite m"));
+        }
+        if !az.is_finite() {
+            return Err(Error::range("az", az, "must be finite m/s^2"));
+        }
+        let fresh = self.read(z, az);
+        self.line.push_back(fresh);
+        let r = self.line.pop_front().unwrap_or(fresh);
+        let c = &self.config;
+        self.kalman
+            .process(r, c.sample_time, c.process_noise, c.measurement_noise, c.outlier_max);
+        self.out = SensingOutput {
+            z_sonar: r.z_sonar,
+            az_imu: r.az_imu,
+            z_est: self.kalman.x[0],
+            vz_est: self.kalman.x[1],
+        };
+        Ok(self.out)
+    }
+
+    /// Everything that changes while the chain runs.
+    pub fn state(&self) -> SensingState {
+        SensingState {
+            noise_word_pos: self.noise.word_pos(),
+            line: self.line.iter().copied().collect(),
+            kalman: self.kalman,
+            out: self.out,
+        }
+    }
+
+    /// The chain of `config` in `state` (from [`Sensing::state`]); refuses a state that does not
+    /// fit the configuration (delay line length, non-finite numbers).
+    pub fn from_state(config: SensorConfig, state: SensingState) -> Result<Self> {
+        config.validate()?;
+        if state.line.len() != config.delay - 1 {
+            return Err(Error::range(
+                "delay line",
+                state.line.len() as f64,
+                format!("must hold delay - 1 = {} readings", config.delay - 1),
+            ));
+        }
+        let k = &state.kalman;
+        let o = &state.out;
+        let numbers = state
+            .line
+            .iter()
+            .flat_map(|r| [r.z_sonar, r.az_imu])
+            .chain(k.x.iter().copied())
+            .chain(k.p.iter().copied())
+            .chain([k.a_prev, o.z_sonar, o.az_imu, o.z_est, o.vz_est]);
+        for x in numbers {
+            if !x.is_finite() {
+                return Err(Error::range("sensing state", x, "every number must be finite"));
+            }
+        }
+        let mut line = VecDeque::with_capacity(config.delay);
+        line.extend(state.line);
+        Ok(Sensing {
+            config,
+            noise: Noise::at(config.seed, state.noise_word_pos),
+            line,
+            kalman: state.kalman,
+            out: state.out,
+        })
+    }
+}
