@@ -1,4 +1,4 @@
-//! `bundle`: builds the two FMU libraries (release) and packs them, with their checked-in model
+//! `bundle`: builds the FMU libraries (release) and packs them, with their checked-in model
 //! descriptions and a documentation page, into `target/fmu/{2.0,3.0}/<modelIdentifier>.fmu`.
 //!
 //! The model descriptions come from `modelDescription/`, which a test in each FMU crate keeps
@@ -23,8 +23,8 @@ pub struct FmuCrate {
     pub model_identifier: &'static str,
 }
 
-/// The two FMUs.
-pub const FMUS: [FmuCrate; 2] = [
+/// The three FMUs.
+pub const FMUS: [FmuCrate; 3] = [
     FmuCrate {
         package: "fmu-plant",
         lib_stem: "fmu_plant",
@@ -34,6 +34,11 @@ pub const FMUS: [FmuCrate; 2] = [
         package: "fmu-reference",
         lib_stem: "fmu_reference",
         model_identifier: "LandingReference",
+    },
+    FmuCrate {
+        package: "fmu-sensing",
+        lib_stem: "fmu_sensing",
+        model_identifier: "AltitudeSensing",
     },
 ];
 

@@ -40,7 +40,7 @@ pub enum Command {
 /// Where the closed loop runs.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum BackendArg {
-    /// The QuadrotorPlant and LandingReference FMUs, through the `fmi` crate.
+    /// The QuadrotorPlant, LandingReference and AltitudeSensing FMUs, through the `fmi` crate.
     Fmu,
     /// The `landing` crate directly (the baseline).
     Native,
@@ -66,7 +66,7 @@ pub struct BackendArgs {
     /// FMI version of the bundled FMUs.
     #[arg(long, value_enum, default_value_t = FmiVersionArg::V2)]
     pub fmi_version: FmiVersionArg,
-    /// Folder with QuadrotorPlant.fmu and LandingReference.fmu (default: the bundle in
+    /// Folder with QuadrotorPlant.fmu, LandingReference.fmu and AltitudeSensing.fmu (default: the bundle in
     /// target/fmu/<version>, built first if needed).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
@@ -90,9 +90,10 @@ pub struct ScenarioArgs {
     /// Controller period = communication step [s] (200 Hz).
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
-    /// Undershoot below h_end tolerated without penalty [m].
-    #[arg(long, default_value_t = 0.01)]
-    pub undershoot_tol: f64,
+    /// Undershoot below h_end tolerated without penalty [m] (default: 0.02 in the realistic
+    /// loop, where hovering on the estimate wanders by about 1 cm; 0.01 in the ideal loop).
+    #[arg(long)]
+    pub undershoot_tol: Option<f64>,
     /// Tracking metric: ise, iae or itae.
     #[arg(long, default_value = "ise")]
     pub metric: autotuner::scenario::Metric,
@@ -105,18 +106,59 @@ pub struct ScenarioArgs {
     /// Derivative on the error (vz_ref - vz, eq 60) or on the measurement (-vz, Simulink).
     #[arg(long, value_enum, default_value_t = DerivativeArg::Error)]
     pub derivative: DerivativeArg,
-    /// Feedforward: hover thrust m g (Simulink) or the reference's m (az_ref + g).
-    #[arg(long, value_enum, default_value_t = FeedforwardArg::Hover)]
-    pub feedforward: FeedforwardArg,
+    /// Feedforward: hover thrust m g (Simulink) or the reference's m (az_ref + g) (default:
+    /// reference in the realistic loop, hover in the ideal loop).
+    #[arg(long, value_enum)]
+    pub feedforward: Option<FeedforwardArg>,
     /// Motor time constant of the plant [s] (0: the Simulink model's static motor map).
     #[arg(long, default_value_t = 0.0)]
     pub tau_motor: f64,
     /// Weight of the feedback effort (thrust_cmd - feedforward)^2 in the cost [1/(N^2 s)].
     #[arg(long, default_value_t = 0.0)]
     pub effort_weight: f64,
-    /// Measurement delay [controller periods]: the controller sees z and vz this old.
+    /// Measurement delay [controller periods] of the ideal loop: the controller sees the exact
+    /// z and vz this old (with --sensing ideal only; the realistic loop has --sensor-delay).
     #[arg(long, default_value_t = 0)]
     pub measurement_delay: usize,
+    /// What the controller measures: realistic (the AltitudeSensing chain: sonar, accelerometer,
+    /// delay, Kalman filter, noise) or ideal (exact z, vz: the paper's loop).
+    #[arg(long, value_enum, default_value_t = SensingArg::Realistic)]
+    pub sensing: SensingArg,
+    /// Noise seeds each evaluation averages over (realistic loop), 1..=1000.
+    #[arg(long, default_value_t = 4)]
+    pub noise_seeds: usize,
+    /// The first noise seed (the others follow it: S, S+1, ...), 0..=2147483647.
+    #[arg(long, default_value_t = 1)]
+    pub noise_seed: u64,
+    /// Exact sensor readings (the floor, delay and filter stay).
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Sonar noise standard deviation [m] (our choice; no source gives one).
+    #[arg(long, default_value_t = 0.02)]
+    pub sonar_noise: f64,
+    /// z accelerometer noise standard deviation per 200 Hz sample [m/s^2] (sensorsVars.m).
+    #[arg(long, default_value_t = 0.273)]
+    pub accel_noise: f64,
+    /// Sensor delay [samples], 1..=1000 (Sensors.sensorDelay = 1).
+    #[arg(long, default_value_t = 1)]
+    pub sensor_delay: usize,
+    /// Share of T_max the altitude loop may use, in (0, 1] (default: 0.92, the support
+    /// package's totalThrustMaxRelative, in the realistic loop; 1 in the ideal loop).
+    #[arg(long)]
+    pub thrust_margin: Option<f64>,
+    /// Weight of the thrust chatter (rms period-to-period change / m g)^2 in the cost [m^2 s]
+    /// (default: 5 in the realistic loop, 0 in the ideal loop).
+    #[arg(long)]
+    pub chatter_weight: Option<f64>,
+}
+
+/// What the controller measures.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SensingArg {
+    /// The AltitudeSensing chain's estimate.
+    Realistic,
+    /// The plant's exact z and vz (the paper's loop).
+    Ideal,
 }
 
 /// Where the derivative term acts.

@@ -3,7 +3,7 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    ScenarioArgs, SimulateArgs, TuneArgs,
+    ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
 };
 use crate::Failure;
 use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
@@ -16,7 +16,7 @@ use autotuner::scenario::Scenario;
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, TuneOptions, TuneResult};
 use autotuner::{bench, bundle, plot};
-use landing::{ProfileKind, Vehicle};
+use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -31,7 +31,37 @@ fn fail(e: Error) -> Failure {
 
 /// The scenario of `kind` from the flags.
 pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure> {
-    let mut s = Scenario::paper(kind);
+    let mut s = match a.sensing {
+        SensingArg::Realistic => Scenario::paper(kind),
+        SensingArg::Ideal => Scenario::ideal(kind),
+    };
+    if a.sensing == SensingArg::Realistic && a.measurement_delay > 0 {
+        return Err(Failure::Usage(
+            "--measurement-delay applies to --sensing ideal; the realistic loop's delay is --sensor-delay".into(),
+        ));
+    }
+    if a.noise_seed > i32::MAX as u64 {
+        return Err(Failure::Usage(format!(
+            "--noise-seed = {} is out of range: must be in [0, {}]",
+            a.noise_seed,
+            i32::MAX
+        )));
+    }
+    s.noise_seeds = a.noise_seeds;
+    s.sensor = SensorConfig {
+        seed: a.noise_seed,
+        noise: !a.no_noise,
+        sonar_noise: a.sonar_noise,
+        accel_noise: a.accel_noise,
+        delay: a.sensor_delay,
+        ..s.sensor
+    };
+    if let Some(m) = a.thrust_margin {
+        s.thrust_margin = m;
+    }
+    if let Some(w) = a.chatter_weight {
+        s.chatter_weight = w;
+    }
     s.vehicle = Vehicle {
         tau_motor: a.tau_motor,
         ..s.vehicle
@@ -41,7 +71,9 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
     s.t_start = a.t_start;
     s.tail = a.tail;
     s.dt = a.dt;
-    s.undershoot_tolerance = a.undershoot_tol;
+    if let Some(tol) = a.undershoot_tol {
+        s.undershoot_tolerance = tol;
+    }
     s.metric = a.metric;
     s.beta = a.beta;
     s.t_land = a.t_land;
@@ -53,8 +85,9 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
             DerivativeArg::Measurement => DerivativeOn::Measurement,
         },
         feedforward: match a.feedforward {
-            FeedforwardArg::Hover => Feedforward::Hover,
-            FeedforwardArg::Reference => Feedforward::Reference,
+            Some(FeedforwardArg::Hover) => Feedforward::Hover,
+            Some(FeedforwardArg::Reference) => Feedforward::Reference,
+            None => s.controller.feedforward,
         },
         ..s.controller
     };
@@ -148,14 +181,15 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn metrics_cells(m: &Metrics) -> String {
     format!(
-        "{:>10.3e} {:>8.4} {:>8.1} {:>8} {:>8} {:>8} {:>8.3}",
+        "{:>10.3e} {:>8.4} {:>8.1} {:>8} {:>8} {:>8} {:>8.3} {:>9.2}",
         m.ise,
         m.peak_error,
         m.undershoot * 1e3,
         opt(m.settling_time, 3),
         opt(m.landing_time, 3),
         opt(m.touchdown_speed, 3),
-        m.energy
+        m.energy,
+        m.chatter * 1e3
     )
 }
 
@@ -173,15 +207,19 @@ fn evaluation_line(label: &str, e: &Evaluation) -> String {
 }
 
 const HEADER: &str =
-    "                            Kp      Kd     Ki       cost        ISE  peak[m] under[mm] settle[s] land[s] td[m/s] energy[J]";
+    "                            Kp      Kd     Ki       cost        ISE  peak[m] under[mm] settle[s] land[s] td[m/s] energy[J] chat[mN]";
 
 /// The tuned-vs-Table-2 text table.
 fn format_table(t: &GainTable) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Tuned gains beside the paper's Table 2 gains, in the same loop ({})",
-        t.backend.kind
+        "Tuned gains beside the paper's Table 2 gains and the Simulink defaults, in the same loop ({}, {} sensing)",
+        t.backend.kind,
+        t.profiles
+            .first()
+            .and_then(|r| r.scenario["sensing"].as_str())
+            .unwrap_or("?")
     );
     let _ = writeln!(s, "{HEADER}");
     for r in &t.profiles {
@@ -193,6 +231,11 @@ fn format_table(t: &GainTable) -> String {
         if let Some(p) = &r.paper {
             let _ = writeln!(s, "{}", evaluation_line(&format!("{} (Table 2)", r.profile), p));
         }
+        let _ = writeln!(
+            s,
+            "{}",
+            evaluation_line(&format!("{} (Simulink)", r.profile), &r.simulink)
+        );
     }
     s
 }
@@ -251,8 +294,8 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
                 return None;
             };
             Some(format!(
-                "{name} = {x} is at the {side} bound of --{flag} [{}, {}]: the ideal loop (exact \
-                 measurements) would go further; see the README, \"Read this before flashing the gains\"",
+                "{name} = {x} is at the {side} bound of --{flag} [{}, {}]: this loop would go further; \
+                 see the README, \"Read this before flashing the gains\"",
                 i.lo, i.hi
             ))
         })

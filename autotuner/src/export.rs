@@ -43,6 +43,8 @@ pub struct ProfileGains {
     pub evaluation: Evaluation,
     /// Table 2's gains in the same loop (None for a profile Table 2 lacks).
     pub paper: Option<Evaluation>,
+    /// The Simulink model's default gains (P_z 0.8, D_z 0.3) in the same loop.
+    pub simulink: Evaluation,
     /// The scenario (JSON).
     pub scenario: serde_json::Value,
     /// Closed-loop evaluations spent.
@@ -56,11 +58,13 @@ fn ser_kind<S: serde::Serializer>(k: &ProfileKind, s: S) -> std::result::Result<
 }
 
 impl ProfileGains {
-    /// From a tuning result; `paper` is Table 2's gains evaluated by the same evaluator.
+    /// From a tuning result; `paper` and `simulink` are Table 2's gains and the Simulink
+    /// defaults evaluated by the same evaluator.
     pub fn new(
         profile: ProfileKind,
         result: &TuneResult,
         paper: Option<Evaluation>,
+        simulink: Evaluation,
         scenario: serde_json::Value,
     ) -> Self {
         ProfileGains {
@@ -68,6 +72,7 @@ impl ProfileGains {
             gains: result.gains,
             evaluation: result.evaluation.clone(),
             paper,
+            simulink,
             scenario,
             evaluations: result.evaluations,
             wall_time_s: result.wall_time_s,
@@ -124,10 +129,11 @@ fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
 }
 
-/// `gains.csv`: one line per profile, the tuned gains and their metrics, then Table 2's.
+/// `gains.csv`: per profile, the tuned gains and their metrics, then Table 2's and the Simulink
+/// defaults'.
 pub fn to_csv(t: &GainTable) -> String {
     let mut s = String::from(
-        "profile,source,kp_n_per_m,ki_n_per_m_s,kd_n_s_per_m,cost,ise_m2s,iae_ms,itae_ms2,peak_error_m,undershoot_m,settling_time_s,landing_time_s,energy_j\n",
+        "profile,source,kp_n_per_m,ki_n_per_m_s,kd_n_s_per_m,cost,ise_m2s,iae_ms,itae_ms2,peak_error_m,undershoot_m,settling_time_s,landing_time_s,energy_j,chatter_n\n",
     );
     for r in &t.profiles {
         let mut line = |source: &str, e: &Evaluation| {
@@ -137,7 +143,7 @@ pub fn to_csv(t: &GainTable) -> String {
                 Some(m) => {
                     let _ = writeln!(
                         s,
-                        ",{},{},{},{},{},{},{},{}",
+                        ",{},{},{},{},{},{},{},{},{}",
                         m.ise,
                         m.iae,
                         m.itae,
@@ -145,16 +151,18 @@ pub fn to_csv(t: &GainTable) -> String {
                         m.undershoot,
                         opt(m.settling_time),
                         opt(m.landing_time),
-                        m.energy
+                        m.energy,
+                        m.chatter
                     );
                 }
-                None => s.push_str(",,,,,,,,\n"),
+                None => s.push_str(",,,,,,,,,\n"),
             }
         };
         line("tuned", &r.evaluation);
         if let Some(p) = &r.paper {
             line("paper_table2", p);
         }
+        line("simulink_defaults", &r.simulink);
     }
     s
 }
@@ -401,7 +409,8 @@ mod tests {
                     profile: k,
                     gains: g,
                     evaluation: e.clone(),
-                    paper: Some(e),
+                    paper: Some(e.clone()),
+                    simulink: e,
                     scenario: serde_json::json!({}),
                     evaluations: 10,
                     wall_time_s: 0.1,

@@ -1,5 +1,5 @@
-//! The FMU backend: the QuadrotorPlant and LandingReference co-simulation FMUs (FMI 2.0 or
-//! 3.0) through the `fmi` crate.
+//! The FMU backend: the QuadrotorPlant, LandingReference and AltitudeSensing co-simulation FMUs
+//! (FMI 2.0 or 3.0) through the `fmi` crate.
 //!
 //! - Each archive is imported once ([`FmuSet::load`]: `fmi::import::from_path` extracts it to a
 //!   temporary directory, which lives as long as the set). The FMI version is read from the
@@ -7,20 +7,20 @@
 //! - The variables the loop uses are looked up by name in `modelDescription.xml` and checked for
 //!   type, causality and unit (declared on the variable or on its declared type); a missing or
 //!   mismatched one is an [`Error::Variable`] naming it.
-//! - Instances are not `Send`, so each worker thread instantiates one plant and one reference
-//!   the first time it evaluates with a set ([`with_thread_backend`]) and keeps them in a
+//! - Instances are not `Send`, so each worker thread instantiates one plant, one reference and
+//!   one sensing chain the first time it evaluates with a set ([`with_thread_backend`]) and keeps them in a
 //!   thread-local pool; every later run on that thread re-uses them through `reset`, then sets
 //!   the parameters and enters/exits initialisation. [`FmuSet::instantiations`] counts them.
 
 use crate::error::{Error, Result};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, SensingMode};
 use crate::sim::{Backend, BackendInfo, FmuInfo, ReferenceOutput, Started};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
 use fmi::schema::traits::FmiModelDescription;
 use fmi::schema::MajorVersion;
 use fmi::traits::{FmiImport, FmiInstance};
-use landing::{PlantOutput, ProfileKind};
+use landing::{PlantOutput, ProfileKind, SensingOutput, SensorConfig};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt;
@@ -32,6 +32,8 @@ use std::sync::{Arc, Weak};
 pub const PLANT_FILE: &str = "QuadrotorPlant.fmu";
 /// File name of the reference FMU inside an FMU directory.
 pub const REFERENCE_FILE: &str = "LandingReference.fmu";
+/// File name of the sensing FMU inside an FMU directory.
+pub const SENSING_FILE: &str = "AltitudeSensing.fmu";
 
 /// The value type of a variable.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -380,6 +382,56 @@ impl ReferenceVars {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
+struct SensingVars {
+    /// z, vz, az (one set call).
+    inputs: [u32; 3],
+    /// z_sonar, az_imu, z_est, vz_est (one get call).
+    outputs: [u32; 4],
+    /// sample_time, sonar_noise, sonar_min, accel_noise, kf_q, kf_r, outlier_max.
+    reals: [Var; 7],
+    delay: Var,
+    seed: Var,
+    noise: Var,
+}
+
+const SENSING_SPECS: [Spec; 17] = [
+    spec("z", "input", REAL, Some("m")),
+    spec("vz", "input", REAL, Some("m/s")),
+    spec("az", "input", REAL, Some("m/s2")),
+    spec("z_sonar", "output", REAL, Some("m")),
+    spec("az_imu", "output", REAL, Some("m/s2")),
+    spec("z_est", "output", REAL, Some("m")),
+    spec("vz_est", "output", REAL, Some("m/s")),
+    spec("sample_time", "parameter", REAL, Some("s")),
+    spec("sonar_noise", "parameter", REAL, Some("m")),
+    spec("sonar_min", "parameter", REAL, Some("m")),
+    spec("accel_noise", "parameter", REAL, Some("m/s2")),
+    spec("kf_q", "parameter", REAL, None),
+    spec("kf_r", "parameter", REAL, None),
+    spec("outlier_max", "parameter", REAL, Some("m")),
+    spec("delay", "parameter", INT, None),
+    spec("seed", "parameter", INT, None),
+    spec("noise", "parameter", BOOL, None),
+];
+
+impl SensingVars {
+    fn map(desc: &Description, fmu: &str) -> Result<Self> {
+        let v: Vec<Var> = SENSING_SPECS
+            .iter()
+            .map(|s| lookup(desc, fmu, s))
+            .collect::<Result<_>>()?;
+        Ok(SensingVars {
+            inputs: [v[0].vr, v[1].vr, v[2].vr],
+            outputs: [v[3].vr, v[4].vr, v[5].vr, v[6].vr],
+            reals: [v[7], v[8], v[9], v[10], v[11], v[12], v[13]],
+            delay: v[14],
+            seed: v[15],
+            noise: v[16],
+        })
+    }
+}
+
 /// An imported archive of either FMI version.
 enum Import {
     V2(Fmi2Import),
@@ -468,12 +520,14 @@ impl Model {
 struct SetInner {
     plant: Model,
     reference: Model,
+    sensing: Model,
     plant_vars: PlantVars,
     reference_vars: ReferenceVars,
+    sensing_vars: SensingVars,
     instantiations: AtomicU64,
 }
 
-/// The two imported FMUs with their checked variable maps. Cheap to clone, `Send + Sync`.
+/// The three imported FMUs with their checked variable maps. Cheap to clone, `Send + Sync`.
 #[derive(Clone)]
 pub struct FmuSet(Arc<SetInner>);
 
@@ -482,34 +536,48 @@ impl fmt::Debug for FmuSet {
         f.debug_struct("FmuSet")
             .field("plant", &self.0.plant.path)
             .field("reference", &self.0.reference.path)
+            .field("sensing", &self.0.sensing.path)
             .finish()
     }
 }
 
 impl FmuSet {
-    /// Imports both archives and checks their variables.
-    pub fn load(plant: &Path, reference: &Path) -> Result<Self> {
+    /// Imports the three archives and checks their variables.
+    pub fn load(plant: &Path, reference: &Path, sensing: &Path) -> Result<Self> {
         let p = Model::load(plant)?;
         let r = Model::load(reference)?;
+        let s = Model::load(sensing)?;
         let plant_vars = PlantVars::map(&p.desc, &p.label())?;
         let reference_vars = ReferenceVars::map(&r.desc, &r.label())?;
+        let sensing_vars = SensingVars::map(&s.desc, &s.label())?;
         Ok(FmuSet(Arc::new(SetInner {
             plant: p,
             reference: r,
+            sensing: s,
             plant_vars,
             reference_vars,
+            sensing_vars,
             instantiations: AtomicU64::new(0),
         })))
     }
 
-    /// `dir/QuadrotorPlant.fmu` and `dir/LandingReference.fmu` (e.g. `target/fmu/2.0`).
+    /// `dir/QuadrotorPlant.fmu`, `dir/LandingReference.fmu` and `dir/AltitudeSensing.fmu` (e.g.
+    /// `target/fmu/2.0`).
     pub fn from_dir(dir: &Path) -> Result<Self> {
-        Self::load(&dir.join(PLANT_FILE), &dir.join(REFERENCE_FILE))
+        Self::load(
+            &dir.join(PLANT_FILE),
+            &dir.join(REFERENCE_FILE),
+            &dir.join(SENSING_FILE),
+        )
     }
 
-    /// Both FMUs, for the records.
+    /// The FMUs, for the records.
     pub fn info(&self) -> Vec<FmuInfo> {
-        vec![self.0.plant.info("plant"), self.0.reference.info("reference")]
+        vec![
+            self.0.plant.info("plant"),
+            self.0.reference.info("reference"),
+            self.0.sensing.info("sensing"),
+        ]
     }
 
     /// As a [`BackendInfo`].
@@ -520,7 +588,7 @@ impl FmuSet {
         }
     }
 
-    /// Instance pairs created so far (one per thread that evaluated, plus explicit backends).
+    /// Instance sets created so far (one per thread that evaluated, plus explicit backends).
     pub fn instantiations(&self) -> u64 {
         self.0.instantiations.load(Ordering::Relaxed)
     }
@@ -567,6 +635,29 @@ impl Instance {
             Inner::V3(i) => i.set_int32(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
         };
         r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
+    }
+
+    fn set_bool(&mut self, var: Var, value: bool) -> Result<()> {
+        use fmi::fmi2::instance::Common as _;
+        use fmi::fmi3::GetSet as _;
+        let r = match &mut self.inner {
+            Inner::V2(i) => i
+                .set_boolean(&[var.vr], &[i32::from(value)])
+                .map(drop)
+                .map_err(|e| e.to_string()),
+            Inner::V3(i) => i.set_boolean(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
+        };
+        r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
+    }
+
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+        use fmi::fmi2::instance::Common as _;
+        use fmi::fmi3::GetSet as _;
+        let r = match &mut self.inner {
+            Inner::V2(i) => i.set_real(vrs, values).map(drop).map_err(|e| e.to_string()),
+            Inner::V3(i) => i.set_float64(vrs, values).map(drop).map_err(|e| e.to_string()),
+        };
+        r.map_err(|e| self.fail(&format!("set value references {vrs:?}"), e))
     }
 
     fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
@@ -650,14 +741,18 @@ impl Instance {
     }
 }
 
-/// One plant instance and one reference instance, re-used run after run.
+/// One instance of each FMU, re-used run after run.
 pub struct FmuBackend {
     plant: Instance,
     reference: Instance,
+    sensing: Instance,
     pv: PlantVars,
     rv: ReferenceVars,
+    sv: SensingVars,
     info: BackendInfo,
     used: bool,
+    /// The sensing instance was initialised by the last start (it needs a reset first).
+    sensing_used: bool,
 }
 
 impl fmt::Debug for FmuBackend {
@@ -665,24 +760,62 @@ impl fmt::Debug for FmuBackend {
         f.debug_struct("FmuBackend")
             .field("plant", &self.plant.label)
             .field("reference", &self.reference.label)
+            .field("sensing", &self.sensing.label)
             .finish()
     }
 }
 
 impl FmuBackend {
-    /// Instantiates both FMUs of `set` (co-simulation, logging off).
+    /// Instantiates the FMUs of `set` (co-simulation, logging off).
     pub fn new(set: &FmuSet) -> Result<Self> {
         let s = &set.0;
         let plant = s.plant.instantiate("plant")?;
         let reference = s.reference.instantiate("reference")?;
+        let sensing = s.sensing.instantiate("sensing")?;
         s.instantiations.fetch_add(1, Ordering::Relaxed);
         Ok(FmuBackend {
             plant,
             reference,
+            sensing,
             pv: s.plant_vars,
             rv: s.reference_vars,
+            sv: s.sensing_vars,
             info: set.backend_info(),
             used: false,
+            sensing_used: false,
+        })
+    }
+
+    fn set_sensor(&mut self, c: &SensorConfig) -> Result<()> {
+        let sv = self.sv;
+        let reals = [
+            c.sample_time,
+            c.sonar_noise,
+            c.sonar_min,
+            c.accel_noise,
+            c.process_noise,
+            c.measurement_noise,
+            c.outlier_max,
+        ];
+        for (var, x) in sv.reals.into_iter().zip(reals) {
+            self.sensing.set_real(var, x)?;
+        }
+        let int = |name: &'static str, n: u64| {
+            i32::try_from(n).map_err(|_| Error::invalid(name, n, "must fit in a 32-bit signed integer"))
+        };
+        self.sensing.set_int(sv.delay, int("sensor delay", c.delay as u64)?)?;
+        self.sensing.set_int(sv.seed, int("noise seed", c.seed)?)?;
+        self.sensing.set_bool(sv.noise, c.noise)
+    }
+
+    fn read_sensing(&mut self) -> Result<SensingOutput> {
+        let mut x = [0.0; 4];
+        self.sensing.get_reals(&self.sv.outputs, &mut x)?;
+        Ok(SensingOutput {
+            z_sonar: x[0],
+            az_imu: x[1],
+            z_est: x[2],
+            vz_est: x[3],
         })
     }
 
@@ -748,10 +881,14 @@ impl Backend for FmuBackend {
         self.info.clone()
     }
 
-    fn start(&mut self, s: &Scenario) -> Result<Started> {
+    fn start(&mut self, s: &Scenario, seed: u64) -> Result<Started> {
         if self.used {
             self.plant.reset()?;
             self.reference.reset()?;
+        }
+        if self.sensing_used {
+            self.sensing.reset()?;
+            self.sensing_used = false;
         }
         self.used = true;
         let (pv, rv) = (self.pv, self.rv);
@@ -759,7 +896,7 @@ impl Backend for FmuBackend {
         self.plant.set_real(pv.z0, s.h_start)?;
         self.plant.set_real(pv.vz0, 0.0)?;
         self.plant.set_real(pv.thrust_cmd, s.vehicle.hover_thrust())?;
-        Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.vehicle)?;
+        Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.reference_vehicle())?;
         self.reference.set_int(rv.profile, profile_enum(s.profile))?;
         self.reference.set_real(rv.h_start, s.h_start)?;
         self.reference.set_real(rv.h_end, s.h_end)?;
@@ -773,9 +910,22 @@ impl Backend for FmuBackend {
         self.reference.get_reals(&[rv.duration.vr], &mut d)?;
         let mut tm = [0.0];
         self.plant.get_reals(&[pv.t_max.vr], &mut tm)?;
+        let plant = self.read_plant()?;
+        let sensing = match s.sensing {
+            SensingMode::Realistic => {
+                self.set_sensor(&s.sensor_for(seed))?;
+                self.sensing
+                    .set_reals(&self.sv.inputs, &[plant.z, plant.vz, plant.az])?;
+                self.sensing_used = true;
+                self.sensing.initialize(None)?;
+                Some(self.read_sensing()?)
+            }
+            SensingMode::Ideal => None,
+        };
         Ok(Started {
             reference: self.read_reference()?,
-            plant: self.read_plant()?,
+            plant,
+            sensing,
             duration: d[0],
             t_max: tm[0],
         })
@@ -792,6 +942,12 @@ impl Backend for FmuBackend {
         self.plant.do_step(t, h)?;
         self.read_plant()
     }
+
+    fn step_sensing(&mut self, t: f64, h: f64, p: &PlantOutput) -> Result<SensingOutput> {
+        self.sensing.set_reals(&self.sv.inputs, &[p.z, p.vz, p.az])?;
+        self.sensing.do_step(t, h)?;
+        self.read_sensing()
+    }
 }
 
 struct PoolEntry {
@@ -803,7 +959,7 @@ thread_local! {
     static POOL: RefCell<Vec<PoolEntry>> = const { RefCell::new(Vec::new()) };
 }
 
-/// Runs `f` with this thread's instance pair for `set`, instantiating it on first use. A
+/// Runs `f` with this thread's instances for `set`, instantiating it on first use. A
 /// backend whose run failed inside an FMU is dropped (the next run instantiates afresh);
 /// entries of sets that no longer exist are dropped on the next call.
 pub fn with_thread_backend<R>(set: &FmuSet, f: impl FnOnce(&mut FmuBackend) -> Result<R>) -> Result<R> {

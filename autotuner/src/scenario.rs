@@ -6,10 +6,16 @@
 //! (plant z0 = h_start, vz0 = 0, hover thrust), so the descent can start after `t_start` = 1 s;
 //! the run lasts `t_start + duration + tail` with `tail` = 2 s unless `horizon` is given.
 //! Every field can be overridden; [`Scenario::validate`] names the first bad one.
+//!
+//! Two loops: [`Scenario::paper`] is the **realistic** one (the default): the controller sees
+//! the AltitudeSensing chain's estimate (sonar, accelerometer, one-sample delay, Kalman filter,
+//! seeded noise averaged over several seeds), its thrust is limited to 92 % of T_max, and the
+//! reference is planned for that usable thrust. [`Scenario::ideal`] is the paper's ideal loop:
+//! exact, instantaneous measurements and the whole thrust range.
 
 use crate::controller::ControllerOptions;
 use crate::error::{check_range, Error, Result};
-use landing::{Descent, Profile, ProfileKind, ProfileOptions, Vehicle};
+use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -19,6 +25,41 @@ pub const MAX_STEPS: f64 = 2.0e7;
 
 /// The largest measurement delay [controller periods].
 pub const MAX_DELAY: usize = 1000;
+
+/// The largest number of noise seeds an evaluation averages over.
+pub const MAX_NOISE_SEEDS: usize = 1000;
+
+/// The support package's share of the total thrust the altitude loop may use
+/// (`totalThrustMaxRelative = 0.92`; the rest is kept for attitude control).
+pub const PARROT_THRUST_MARGIN: f64 = 0.92;
+
+/// Undershoot tolerated without penalty in the realistic loop [m]: 2 cm. Hovering at 0.5 m on
+/// the sensing chain's estimate, the vehicle wanders by about +-1 cm with any reasonable gains
+/// (the estimator's error: Table 2's minimum-energy gains dip 1.1 cm below 0.5 m after the
+/// descent is over), so the ideal loop's 1 cm would price the noise, not the landing.
+pub const REALISTIC_UNDERSHOOT_TOLERANCE: f64 = 0.02;
+
+/// What the controller measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensingMode {
+    /// The AltitudeSensing chain's estimate `z_est`, `vz_est` (sonar, accelerometer, sensor
+    /// delay, Kalman filter, noise).
+    #[default]
+    Realistic,
+    /// The plant's exact z, vz (optionally `measurement_delay` periods old): the paper's loop.
+    Ideal,
+}
+
+impl SensingMode {
+    /// The lower-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SensingMode::Realistic => "realistic",
+            SensingMode::Ideal => "ideal",
+        }
+    }
+}
 
 /// The tracking metric of e(t) = z_ref(t) - z(t).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -87,7 +128,8 @@ pub struct Scenario {
     pub horizon: Option<f64>,
     /// Controller period and communication step [s] (0.005 s, 200 Hz as the Simulink model).
     pub dt: f64,
-    /// Undershoot below `h_end` tolerated without penalty [m] (0.01 m, Table 1's threshold).
+    /// Undershoot below `h_end` tolerated without penalty [m] (ideal loop: 0.01 m, Table 1's
+    /// threshold; realistic loop: [`REALISTIC_UNDERSHOOT_TOLERANCE`]).
     pub undershoot_tolerance: f64,
     /// Weight of the feedback effort, the integral of (thrust_cmd - feedforward)^2 [N^2 s], added
     /// to the cost [cost units / (N^2 s)] (0 by default: the paper's criterion has none; with it the
@@ -99,13 +141,47 @@ pub struct Scenario {
     pub measurement_delay: usize,
     /// The tracking metric (ISE).
     pub metric: Metric,
-    /// The controller's structure.
+    /// The controller's structure (ideal loop: hover feedforward, the Simulink model's;
+    /// realistic loop: the reference's feedforward m (az_ref + g), without which a profile that
+    /// brakes at the thrust limit cannot be tracked through a delayed, filtered measurement).
     pub controller: ControllerOptions,
+    /// What the controller measures (realistic: the sensing chain's estimate).
+    pub sensing: SensingMode,
+    /// The sensing chain (realistic loop); its `seed` is the first of the noise seeds and its
+    /// `sample_time` is always `dt`.
+    pub sensor: SensorConfig,
+    /// How many noise seeds each evaluation averages its cost over: `sensor.seed`,
+    /// `sensor.seed + 1`, ... (common random numbers: the same seeds for every candidate).
+    pub noise_seeds: usize,
+    /// Share of T_max the altitude loop may command, in (0, 1] (0.92 realistic, 1 ideal); the
+    /// reference is planned for this usable thrust.
+    pub thrust_margin: f64,
+    /// Weight of the thrust chatter in the cost [m^2 s]: the cost gains
+    /// `chatter_weight * (rms(thrust_cmd_k - thrust_cmd_{k-1}) / (m g))^2` (see
+    /// [`crate::objective`]).
+    pub chatter_weight: f64,
 }
 
 impl Scenario {
-    /// The paper's experiment for `profile`, with the defaults listed on the fields.
+    /// The paper's experiment for `profile` in the realistic loop, with the defaults listed on
+    /// the fields.
     pub fn paper(profile: ProfileKind) -> Self {
+        Scenario {
+            sensing: SensingMode::Realistic,
+            undershoot_tolerance: REALISTIC_UNDERSHOOT_TOLERANCE,
+            controller: ControllerOptions {
+                feedforward: crate::controller::Feedforward::Reference,
+                ..ControllerOptions::default()
+            },
+            thrust_margin: PARROT_THRUST_MARGIN,
+            chatter_weight: crate::objective::CHATTER_WEIGHT,
+            ..Self::ideal(profile)
+        }
+    }
+
+    /// The paper's experiment for `profile` in its ideal loop: exact measurements, the whole
+    /// thrust range, no chatter term.
+    pub fn ideal(profile: ProfileKind) -> Self {
         Scenario {
             vehicle: Vehicle::rolling_spider(),
             profile,
@@ -122,6 +198,44 @@ impl Scenario {
             measurement_delay: 0,
             metric: Metric::Ise,
             controller: ControllerOptions::default(),
+            sensing: SensingMode::Ideal,
+            sensor: SensorConfig {
+                seed: 1,
+                ..SensorConfig::rolling_spider()
+            },
+            noise_seeds: 4,
+            thrust_margin: 1.0,
+            chatter_weight: 0.0,
+        }
+    }
+
+    /// The sensing chain of the run with noise seed `seed` (its sample time is `dt`).
+    pub fn sensor_for(&self, seed: u64) -> SensorConfig {
+        SensorConfig {
+            sample_time: self.dt,
+            seed,
+            ..self.sensor
+        }
+    }
+
+    /// The noise seeds an evaluation averages over (one, unused, for the ideal loop or with
+    /// noise off).
+    pub fn seeds(&self) -> impl Iterator<Item = u64> {
+        let n = if self.sensing == SensingMode::Realistic && self.sensor.noise {
+            self.noise_seeds
+        } else {
+            1
+        };
+        let first = self.sensor.seed;
+        (0..n as u64).map(move |i| first.wrapping_add(i))
+    }
+
+    /// The vehicle the reference is planned for: the plant's, with omega_max lowered so that
+    /// its T_max is `thrust_margin` x the plant's (what the altitude loop can deliver).
+    pub fn reference_vehicle(&self) -> Vehicle {
+        Vehicle {
+            omega_max: self.vehicle.omega_max * self.thrust_margin.sqrt(),
+            ..self.vehicle
         }
     }
 
@@ -182,6 +296,31 @@ impl Scenario {
                 ));
             }
         }
+        if self.sensing == SensingMode::Realistic {
+            self.sensor_for(self.sensor.seed).validate()?;
+            if !(1..=MAX_NOISE_SEEDS).contains(&self.noise_seeds) {
+                return Err(Error::invalid(
+                    "noise_seeds",
+                    self.noise_seeds,
+                    format!("must be in [1, {MAX_NOISE_SEEDS}]"),
+                ));
+            }
+        }
+        if !(self.thrust_margin.is_finite() && self.thrust_margin > 0.0 && self.thrust_margin <= 1.0) {
+            return Err(Error::invalid("thrust_margin", self.thrust_margin, "must be in (0, 1]"));
+        }
+        let usable = self.vehicle.thrust_max() * self.thrust_margin;
+        if usable <= self.vehicle.hover_thrust() {
+            return Err(Error::invalid(
+                "thrust_margin",
+                self.thrust_margin,
+                format!(
+                    "leaves {usable:.4} N, not more than the hover thrust m g = {:.4} N",
+                    self.vehicle.hover_thrust()
+                ),
+            ));
+        }
+        check_range("chatter_weight", self.chatter_weight, 0.0, 1e12, "")?;
         let profile = self.build_profile()?;
         let horizon = self.horizon_for(profile.duration());
         if horizon / self.dt > MAX_STEPS {
@@ -207,7 +346,7 @@ impl Scenario {
     pub fn build_profile(&self) -> Result<Box<dyn Profile>> {
         Ok(landing::build(
             self.profile,
-            &self.vehicle,
+            &self.reference_vehicle(),
             self.descent()?,
             ProfileOptions {
                 beta: self.beta,
@@ -239,6 +378,19 @@ impl Scenario {
             "measurement_delay_periods": self.measurement_delay,
             "metric": self.metric.as_str(),
             "controller": self.controller,
+            "sensing": self.sensing.as_str(),
+            "thrust_margin": self.thrust_margin,
+            "chatter_weight": self.chatter_weight,
+            "noise_seeds": self.seeds().collect::<Vec<_>>(),
+            "sensor": (self.sensing == SensingMode::Realistic).then(|| {
+                let c = self.sensor_for(self.sensor.seed);
+                serde_json::json!({
+                    "sample_time_s": c.sample_time, "sonar_noise_m": c.sonar_noise,
+                    "sonar_min_m": c.sonar_min, "accel_noise_m_s2": c.accel_noise,
+                    "delay_samples": c.delay, "kf_q": c.process_noise, "kf_r": c.measurement_noise,
+                    "outlier_max_m": c.outlier_max, "noise": c.noise,
+                })
+            }),
             "vehicle": {
                 "mass_kg": v.mass, "g_m_s2": v.g, "ct": v.ct, "cq": v.cq, "rho_kg_m3": v.rho,
                 "r_m": v.r, "omega_max_rad_s": v.omega_max, "omega_min_rad_s": v.omega_min,

@@ -1,22 +1,38 @@
-//! The master loop: a fixed-step co-simulation of the reference, the controller and the plant.
+//! The master loop: a fixed-step co-simulation of the reference, the controller, the plant and
+//! (in the realistic loop) the sensing chain.
+//!
+//! ```text
+//! reference --z_ref, vz_ref, thrust_ff--> controller --thrust_cmd--> plant
+//!                                            ^                          |
+//!                                            +--z_est, vz_est-- sensing <-- z, vz, az
+//! ```
 //!
 //! Time runs `t_0 = 0, t_{k+1} = t_k + dt` (accumulated, so the communication points passed
 //! to an FMU are exactly the previous point plus the step). At each `t_k` the loop holds the
-//! reference's and the plant's outputs at `t_k` (after initialisation: their values at t = 0;
-//! afterwards: the outputs of their last step, which end at `t_k`), and then:
+//! outputs of the reference, the plant and the sensing chain at `t_k` (after initialisation:
+//! their values at t = 0; afterwards: the outputs of their last step, which end at `t_k`), and
+//! then:
 //!
-//! 1. reference sample at `t_k` -> controller (eq 60) -> thrust command `u_k` [N];
+//! 1. reference sample at `t_k` and the measurement -> controller (eq 60) -> thrust command
+//!    `u_k` [N]; the measurement is the sensing chain's estimate at `t_k` (realistic), or the
+//!    plant's exact z, vz at `t_k - measurement_delay dt` (ideal);
 //! 2. plant input `thrust_cmd = u_k`, plant step `[t_k, t_k + dt]` (the command is held);
-//! 3. reference step `[t_k, t_k + dt]`.
+//! 3. sensing inputs = the plant's z, vz, az at `t_k`, sensing step `[t_k, t_k + dt]`;
+//! 4. reference step `[t_k, t_k + dt]`.
 //!
-//! The two parts are behind [`Backend`]: [`NativeBackend`] calls `landing` directly,
-//! [`crate::fmu::FmuBackend`] drives the QuadrotorPlant and LandingReference FMUs. Both produce
-//! the same numbers because the FMUs run the same code.
+//! This is a Jacobi exchange: every part steps on inputs held from `t_k`, as fmpy's and
+//! libcosim's fixed-step masters do. So a reading of the plant at `t_k` reaches the controller
+//! at `t_{k+1}`: that is the support package's one-sample sensor delay, no more.
+//!
+//! The parts are behind [`Backend`]: [`NativeBackend`] calls `landing` directly,
+//! [`crate::fmu::FmuBackend`] drives the QuadrotorPlant, LandingReference and AltitudeSensing
+//! FMUs. Both produce the same numbers because the FMUs run the same code.
 
 use crate::controller::{Feedforward, Gains, Pid, Reference};
 use crate::error::{Error, Result};
+use crate::scenario::SensingMode;
 use crate::scenario::{Metric, Scenario};
-use landing::{PlantOutput, Profile, ProfileKind, Vehicle};
+use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle};
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -57,6 +73,8 @@ pub struct Started {
     pub reference: ReferenceOutput,
     /// Plant outputs at t = 0.
     pub plant: PlantOutput,
+    /// Sensing outputs at t = 0 (realistic loop only).
+    pub sensing: Option<SensingOutput>,
     /// The profile's duration [s] (the LandingReference's calculated `duration`).
     pub duration: f64,
     /// The thrust limit T_max [N] (the QuadrotorPlant's calculated `T_max`).
@@ -66,7 +84,7 @@ pub struct Started {
 /// Which FMU, for the records.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FmuInfo {
-    /// `plant` or `reference`.
+    /// `plant`, `reference` or `sensing`.
     pub role: String,
     /// The archive.
     pub path: String,
@@ -87,17 +105,22 @@ pub struct BackendInfo {
     pub fmus: Vec<FmuInfo>,
 }
 
-/// The two co-simulated parts of the loop (the controller is in the master).
+/// The co-simulated parts of the loop (the controller is in the master).
 pub trait Backend {
     /// What this is, for the records.
     fn info(&self) -> BackendInfo;
-    /// Initialises (or re-initialises) both parts for `scenario`: plant at `h_start` at rest,
-    /// reference for its profile; returns their outputs at t = 0.
-    fn start(&mut self, scenario: &Scenario) -> Result<Started>;
+    /// Initialises (or re-initialises) the parts for `scenario`: plant at `h_start` at rest,
+    /// reference for its profile (planned for [`Scenario::reference_vehicle`]), and in the
+    /// realistic loop the sensing chain with noise seed `seed`, started from the plant's
+    /// initial outputs; returns their outputs at t = 0.
+    fn start(&mut self, scenario: &Scenario, seed: u64) -> Result<Started>;
     /// Steps the reference over `[t, t + h]`; its outputs at `t + h`.
     fn step_reference(&mut self, t: f64, h: f64) -> Result<ReferenceOutput>;
     /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its outputs at `t + h`.
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<PlantOutput>;
+    /// Steps the sensing chain over `[t, t + h]` holding the plant's outputs `plant` at `t`;
+    /// its outputs at `t + h` (realistic loop only).
+    fn step_sensing(&mut self, t: f64, h: f64, plant: &PlantOutput) -> Result<SensingOutput>;
 }
 
 /// The profile-defining part of a scenario (the native backend rebuilds its profile only when
@@ -127,11 +150,12 @@ impl ProfileKey {
     }
 }
 
-/// The baseline backend: `landing::Plant` and a `landing` profile.
+/// The baseline backend: `landing::Plant`, a `landing` profile and `landing::Sensing`.
 #[derive(Debug, Default)]
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
     plant: Option<landing::Plant>,
+    sensing: Option<Sensing>,
     t: f64,
 }
 
@@ -146,6 +170,7 @@ impl NativeBackend {
         NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             plant: None,
+            sensing: None,
             t: 0.0,
         }
     }
@@ -166,7 +191,7 @@ impl Backend for NativeBackend {
         }
     }
 
-    fn start(&mut self, scenario: &Scenario) -> Result<Started> {
+    fn start(&mut self, scenario: &Scenario, seed: u64) -> Result<Started> {
         let key = ProfileKey::of(scenario);
         if self.profile.as_ref().is_none_or(|(k, _)| *k != key) {
             self.profile = Some((key, Arc::from(scenario.build_profile()?)));
@@ -174,11 +199,16 @@ impl Backend for NativeBackend {
         let plant = landing::Plant::new(scenario.vehicle, scenario.h_start, 0.0)?;
         let out = plant.output();
         self.plant = Some(plant);
+        self.sensing = match scenario.sensing {
+            SensingMode::Realistic => Some(Sensing::new(scenario.sensor_for(seed), out.z, out.vz, out.az)?),
+            SensingMode::Ideal => None,
+        };
         self.t = 0.0;
         let profile = self.profile()?;
         Ok(Started {
             reference: profile.sample(0.0).into(),
             plant: out,
+            sensing: self.sensing.as_ref().map(Sensing::output),
             duration: profile.duration(),
             t_max: scenario.vehicle.thrust_max(),
         })
@@ -195,6 +225,14 @@ impl Backend for NativeBackend {
             reason: "native backend stepped before start".into(),
         })?;
         Ok(plant.step(thrust_cmd, h)?)
+    }
+
+    fn step_sensing(&mut self, t: f64, _h: f64, p: &PlantOutput) -> Result<SensingOutput> {
+        let sensing = self.sensing.as_mut().ok_or_else(|| Error::Simulation {
+            t,
+            reason: "native backend: no sensing chain in this loop".into(),
+        })?;
+        Ok(sensing.step(p.z, p.az)?)
     }
 }
 
@@ -213,6 +251,12 @@ pub struct Trace {
     pub vz_ref: Vec<f64>,
     /// Velocity [m/s].
     pub vz: Vec<f64>,
+    /// The altitude the controller saw [m] (realistic: the estimate z_est; ideal: the plant's).
+    pub z_meas: Vec<f64>,
+    /// The velocity the controller saw [m/s].
+    pub vz_meas: Vec<f64>,
+    /// The delayed sonar reading [m] (realistic loop; NaN in the ideal loop).
+    pub z_sonar: Vec<f64>,
     /// Commanded thrust [N].
     pub thrust_cmd: Vec<f64>,
     /// Actual thrust [N].
@@ -222,12 +266,15 @@ pub struct Trace {
 }
 
 impl Trace {
-    fn push(&mut self, t: f64, r: &ReferenceOutput, p: &PlantOutput, u: f64) {
+    fn push(&mut self, t: f64, r: &ReferenceOutput, p: &PlantOutput, m: &Measured, u: f64) {
         self.t.push(t);
         self.z_ref.push(r.z);
         self.z.push(p.z);
         self.vz_ref.push(r.vz);
         self.vz.push(p.vz);
+        self.z_meas.push(m.z);
+        self.vz_meas.push(m.vz);
+        self.z_sonar.push(m.z_sonar);
         self.thrust_cmd.push(u);
         self.thrust.push(p.thrust);
         self.energy.push(p.energy);
@@ -236,16 +283,21 @@ impl Trace {
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
         use std::fmt::Write as _;
-        let mut s = String::from("t_s,z_ref_m,z_m,vz_ref_m_s,vz_m_s,thrust_cmd_n,thrust_n,energy_j\n");
+        let mut s = String::from(
+            "t_s,z_ref_m,z_m,vz_ref_m_s,vz_m_s,z_meas_m,vz_meas_m_s,z_sonar_m,thrust_cmd_n,thrust_n,energy_j\n",
+        );
         for i in 0..self.t.len() {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 self.t[i],
                 self.z_ref[i],
                 self.z[i],
                 self.vz_ref[i],
                 self.vz[i],
+                self.z_meas[i],
+                self.vz_meas[i],
+                self.z_sonar[i],
                 self.thrust_cmd[i],
                 self.thrust[i],
                 self.energy[i]
@@ -312,6 +364,10 @@ pub struct Metrics {
     pub energy: f64,
     /// Feedback effort: the sum over periods of (thrust_cmd - feedforward)^2 dt [N^2 s].
     pub effort: f64,
+    /// Thrust chatter: the RMS of the feedback part's change from one period to the next [N]:
+    /// `rms((u_k - ff_k) - (u_{k-1} - ff_{k-1}))` with `u_{-1} - ff_{-1} = 0`, the jitter the
+    /// measurement noise puts on the command (the feedforward's own steps are not chatter).
+    pub chatter: f64,
     /// Length of the run [s].
     pub horizon: f64,
     /// Number of controller periods.
@@ -319,6 +375,36 @@ pub struct Metrics {
 }
 
 impl Metrics {
+    /// The metrics of several runs of one scenario (one per noise seed) as one: the mean of the
+    /// integrals, energy, effort and chatter; the worst peak error, undershoot, settling and
+    /// landing time and touchdown speed (a time is None if any run lacks it). None for no runs.
+    pub fn aggregate(runs: &[Metrics]) -> Option<Metrics> {
+        let first = *runs.first()?;
+        let n = runs.len() as f64;
+        let mean = |f: fn(&Metrics) -> f64| runs.iter().map(f).sum::<f64>() / n;
+        let worst = |f: fn(&Metrics) -> f64| runs.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+        let worst_opt = |f: fn(&Metrics) -> Option<f64>| {
+            runs.iter()
+                .map(f)
+                .try_fold(f64::NEG_INFINITY, |acc, x| x.map(|x| acc.max(x)))
+        };
+        Some(Metrics {
+            ise: mean(|m| m.ise),
+            iae: mean(|m| m.iae),
+            itae: mean(|m| m.itae),
+            peak_error: worst(|m| m.peak_error),
+            undershoot: worst(|m| m.undershoot),
+            settling_time: worst_opt(|m| m.settling_time),
+            landing_time: worst_opt(|m| m.landing_time),
+            touchdown_speed: worst_opt(|m| m.touchdown_speed),
+            energy: mean(|m| m.energy),
+            effort: mean(|m| m.effort),
+            chatter: mean(|m| m.chatter),
+            horizon: first.horizon,
+            steps: first.steps,
+        })
+    }
+
     /// The value of `metric`.
     pub fn value(&self, metric: Metric) -> f64 {
         match metric {
@@ -382,7 +468,7 @@ impl Scorer {
         self.touched |= p.on_ground;
     }
 
-    fn finish(self, last: &PlantOutput, horizon: f64, steps: usize, effort: f64) -> Metrics {
+    fn finish(self, last: &PlantOutput, horizon: f64, steps: usize, effort: f64, chatter: f64) -> Metrics {
         let any_nan = |v: f64| if v.is_finite() { v } else { f64::NAN };
         Metrics {
             ise: any_nan(self.integrals.ise),
@@ -395,50 +481,105 @@ impl Scorer {
             touchdown_speed: (self.touched || last.touchdown_speed > 0.0).then_some(last.touchdown_speed),
             energy: last.energy,
             effort,
+            chatter,
             horizon,
             steps,
         }
     }
 }
 
-/// Runs the closed loop of `scenario` with `gains` on `backend`; records the trace when
-/// `record` is set. Errors (a refused step, a non-finite command) carry the time.
+/// What the controller measures at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Measured {
+    z: f64,
+    vz: f64,
+    /// The sonar reading (NaN in the ideal loop).
+    z_sonar: f64,
+}
+
+/// Runs the closed loop of `scenario` with `gains` on `backend` with the first noise seed;
+/// records the trace when `record` is set. Errors (a refused step, a non-finite command) carry
+/// the time.
 pub fn simulate(backend: &mut dyn Backend, scenario: &Scenario, gains: &Gains, record: bool) -> Result<Run> {
+    simulate_seed(backend, scenario, gains, scenario.sensor.seed, record)
+}
+
+/// [`simulate`] with the sensing chain's noise seeded with `seed`.
+pub fn simulate_seed(
+    backend: &mut dyn Backend,
+    scenario: &Scenario,
+    gains: &Gains,
+    seed: u64,
+    record: bool,
+) -> Result<Run> {
     let dt = scenario.dt;
-    let started = backend.start(scenario)?;
+    let started = backend.start(scenario, seed)?;
+    let realistic = scenario.sensing == SensingMode::Realistic;
+    let mut sensed = match (realistic, started.sensing) {
+        (true, Some(s)) => Some(s),
+        (true, None) => {
+            return Err(Error::Simulation {
+                t: 0.0,
+                reason: "the realistic loop needs a sensing chain; the backend has none".into(),
+            })
+        }
+        (false, _) => None,
+    };
     let horizon = scenario.horizon_for(started.duration);
     let steps = ((horizon / dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
     let v = &scenario.vehicle;
-    let mut pid = Pid::new(*gains, scenario.controller, dt, v.hover_thrust(), started.t_max)?;
+    let u_max = scenario.thrust_margin * started.t_max;
+    let mut pid = Pid::new(*gains, scenario.controller, dt, v.hover_thrust(), u_max)?;
     let mut scorer = Scorer::new(scenario);
     let mut trace = record.then(|| Trace {
         t: Vec::with_capacity(steps + 1),
         ..Trace::default()
     });
     let (mut r, mut p) = (started.reference, started.plant);
-    // What the controller measures: (z, vz) `measurement_delay` periods old, the initial state
-    // until then.
-    let mut measured: std::collections::VecDeque<(f64, f64)> =
-        std::iter::repeat_n((p.z, p.vz), scenario.measurement_delay).collect();
+    // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
+    let delay = if realistic { 0 } else { scenario.measurement_delay };
+    let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
     let mut t = 0.0;
     let mut u = v.hover_thrust();
-    let mut effort = 0.0;
+    let (mut effort, mut chatter, mut feedback) = (0.0, 0.0, 0.0);
+    let mut seen = Measured {
+        z: p.z,
+        vz: p.vz,
+        z_sonar: f64::NAN,
+    };
     for _ in 0..steps {
-        measured.push_back((p.z, p.vz));
-        let (z_m, vz_m) = measured.pop_front().unwrap_or((p.z, p.vz));
+        seen = match &sensed {
+            Some(s) => Measured {
+                z: s.z_est,
+                vz: s.vz_est,
+                z_sonar: s.z_sonar,
+            },
+            None => {
+                history.push_back((p.z, p.vz));
+                let (z, vz) = history.pop_front().unwrap_or((p.z, p.vz));
+                Measured {
+                    z,
+                    vz,
+                    z_sonar: f64::NAN,
+                }
+            }
+        };
         u = pid.update(
             &Reference {
                 z: r.z,
                 vz: r.vz,
                 thrust_ff: r.thrust_ff,
             },
-            z_m,
-            vz_m,
+            seen.z,
+            seen.vz,
         );
         if !u.is_finite() {
             return Err(Error::Simulation {
                 t,
-                reason: format!("non-finite thrust command {u} (z = {}, vz = {})", p.z, p.vz),
+                reason: format!(
+                    "non-finite thrust command {u} (measured z = {}, vz = {})",
+                    seen.z, seen.vz
+                ),
             });
         }
         let ff = match scenario.controller.feedforward {
@@ -446,20 +587,27 @@ pub fn simulate(backend: &mut dyn Backend, scenario: &Scenario, gains: &Gains, r
             Feedforward::Reference => r.thrust_ff,
         };
         effort += (u - ff) * (u - ff) * dt;
+        chatter += (u - ff - feedback) * (u - ff - feedback);
+        feedback = u - ff;
         scorer.push(t, &r, &p);
         if let Some(tr) = trace.as_mut() {
-            tr.push(t, &r, &p, u);
+            tr.push(t, &r, &p, &seen, u);
         }
+        let held = p;
         p = backend.step_plant(t, dt, u).map_err(|e| at(t, e))?;
+        if sensed.is_some() {
+            sensed = Some(backend.step_sensing(t, dt, &held).map_err(|e| at(t, e))?);
+        }
         r = backend.step_reference(t, dt).map_err(|e| at(t, e))?;
         t += dt;
     }
     scorer.push(t, &r, &p);
     if let Some(tr) = trace.as_mut() {
-        tr.push(t, &r, &p, u);
+        tr.push(t, &r, &p, &seen, u);
     }
+    let chatter = (chatter / steps as f64).sqrt();
     Ok(Run {
-        metrics: scorer.finish(&p, t, steps, effort),
+        metrics: scorer.finish(&p, t, steps, effort, chatter),
         trace,
     })
 }
@@ -504,7 +652,7 @@ mod tests {
 
     /// Peak |z - z_ref| over the descent with Kp = Ki = Kd = 0 and the reference's feedforward.
     fn open_loop_descent_error(kind: ProfileKind, dt: f64) -> (f64, Run, Scenario) {
-        let mut s = Scenario::paper(kind);
+        let mut s = Scenario::ideal(kind);
         s.dt = dt;
         s.controller = ControllerOptions {
             feedforward: Feedforward::Reference,
@@ -548,7 +696,7 @@ mod tests {
     fn measurement_delay_feeds_old_measurements() {
         // P only: thrust_cmd(t_k) = m g + Kp (z_ref(t_k) - z(t_{k-d})), z(t_j) = z(0) for j < 0.
         for d in [0usize, 1, 3] {
-            let mut s = Scenario::paper(ProfileKind::MinimumEnergy);
+            let mut s = Scenario::ideal(ProfileKind::MinimumEnergy);
             s.measurement_delay = d;
             let g = Gains {
                 kp: 2.0,
@@ -589,7 +737,7 @@ mod tests {
 
     #[test]
     fn paper_gains_track_within_centimetres() {
-        let s = Scenario::paper(ProfileKind::MinimumEnergy);
+        let s = Scenario::ideal(ProfileKind::MinimumEnergy);
         let run = simulate(&mut NativeBackend::new(), &s, &Gains::pd(6.467, 0.376), false).expect("run");
         let m = run.metrics;
         assert!(m.peak_error < 0.2 && m.peak_error > 1e-4, "{m:?}");
@@ -603,7 +751,7 @@ mod tests {
 
     #[test]
     fn landing_to_ground_reports_touchdown() {
-        let mut s = Scenario::paper(ProfileKind::MinimumTime);
+        let mut s = Scenario::ideal(ProfileKind::MinimumTime);
         s.h_end = 0.0;
         let m = simulate(&mut NativeBackend::new(), &s, &Gains::pd(3.695, 0.645), false)
             .expect("run")
@@ -614,7 +762,7 @@ mod tests {
 
     #[test]
     fn zero_gains_with_hover_feedforward_never_descend() {
-        let s = Scenario::paper(ProfileKind::MinimumTime);
+        let s = Scenario::ideal(ProfileKind::MinimumTime);
         let run = simulate(
             &mut NativeBackend::new(),
             &s,

@@ -38,6 +38,14 @@ pub const PAPER_TABLE2: [(ProfileKind, f64, f64); 3] = [
     (ProfileKind::VelocityPenalized, 4.424, 0.259),
 ];
 
+/// The Parrot Simulink model's altitude gains (`controllerVars.m`: P_z = 0.8, D_z = 0.3, no
+/// integral term), evaluated in the same loop as the tuned gains.
+pub const SIMULINK_DEFAULTS: Gains = Gains {
+    kp: 0.8,
+    ki: 0.0,
+    kd: 0.3,
+};
+
 /// Table 2's gains for `kind` (None for the eq 58 variant, which Table 2 does not list).
 pub fn paper_gains(kind: ProfileKind) -> Option<Gains> {
     PAPER_TABLE2
@@ -447,7 +455,7 @@ pub fn grid_search(ev: &Evaluator, opts: &TuneOptions, n: usize) -> Result<GridR
 }
 
 /// Tunes every profile of `kinds` on `base` (its `profile` replaced by each kind) with `backend`,
-/// evaluates Table 2's gains in the same loop, and collects the rows for [`crate::export`].
+/// evaluates Table 2's gains and the Simulink defaults in the same loop, and collects the rows for [`crate::export`].
 pub fn tune_profiles(
     base: &crate::scenario::Scenario,
     kinds: &[ProfileKind],
@@ -484,6 +492,7 @@ pub fn tune_profiles_with(
             kind,
             &result,
             paper,
+            ev.evaluate(&SIMULINK_DEFAULTS),
             scenario.to_json(),
         ));
         info.get_or_insert_with(|| ev.backend_info());

@@ -97,7 +97,11 @@ fn in_range(name: &'static str, x: f64, lo: f64, hi: f64, lo_open: bool, unit: &
         Ok(())
     } else {
         let open = if lo_open { "(" } else { "[" };
-        Err(Error::range(name, x, format!("must be in {open}{lo}, {hi}] {unit}").trim_end().to_string()))
+        Err(Error::range(
+            name,
+            x,
+            format!("must be in {open}{lo}, {hi}] {unit}").trim_end().to_string(),
+        ))
     }
 }
 
@@ -178,6 +182,25 @@ impl Kalman {
             p: Matrix2::zeros(),
             a_prev: a,
         }
+    }
+
+    /// A filter from its numbers: x = [z, vz], P row by row, the previous acceleration.
+    pub fn from_parts(x: [f64; 2], p: [f64; 4], a_prev: f64) -> Self {
+        Kalman {
+            x: Vector2::from(x),
+            p: Matrix2::new(p[0], p[1], p[2], p[3]),
+            a_prev,
+        }
+    }
+
+    /// Its numbers: x = [z, vz], P row by row, the previous acceleration.
+    pub fn parts(&self) -> ([f64; 2], [f64; 4], f64) {
+        let p = &self.p;
+        (
+            [self.x[0], self.x[1]],
+            [p[(0, 0)], p[(0, 1)], p[(1, 0)], p[(1, 1)]],
+            self.a_prev,
+        )
     }
 
     /// One reading: predict over `ts` with the previous acceleration, then update with the
@@ -272,8 +295,9 @@ pub struct SensingState {
 
 impl Sensing {
     /// The chain for a vehicle at altitude `z0` [m] with velocity `vz0` [m/s] and acceleration
-    /// `az0` [m/s^2]: the estimate starts there exactly, and the delay line holds exact readings
-    /// of that state.
+    /// `az0` [m/s^2]: the samples before the first one are taken as that state held (exact for
+    /// a vehicle at rest, as the tuning scenario starts), so the estimate starts there with
+    /// P = 0 and the delay line holds exact readings of it.
     pub fn new(config: SensorConfig, z0: f64, vz0: f64, az0: f64) -> Result<Self> {
         config.validate()?;
         for (name, x) in [("z0", z0), ("vz0", vz0), ("az0", az0)] {

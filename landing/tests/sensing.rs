@@ -270,14 +270,56 @@ fn a_restored_state_continues_bit_identically() {
 fn bad_parameters_are_named() {
     let base = SensorConfig::rolling_spider();
     let cases: [(SensorConfig, &str); 8] = [
-        (SensorConfig { sample_time: 0.0, ..base }, "sample_time"),
-        (SensorConfig { sonar_noise: -1.0, ..base }, "sonar_noise"),
-        (SensorConfig { sonar_min: f64::NAN, ..base }, "sonar_min"),
-        (SensorConfig { accel_noise: f64::INFINITY, ..base }, "accel_noise"),
+        (
+            SensorConfig {
+                sample_time: 0.0,
+                ..base
+            },
+            "sample_time",
+        ),
+        (
+            SensorConfig {
+                sonar_noise: -1.0,
+                ..base
+            },
+            "sonar_noise",
+        ),
+        (
+            SensorConfig {
+                sonar_min: f64::NAN,
+                ..base
+            },
+            "sonar_min",
+        ),
+        (
+            SensorConfig {
+                accel_noise: f64::INFINITY,
+                ..base
+            },
+            "accel_noise",
+        ),
         (SensorConfig { delay: 0, ..base }, "delay"),
-        (SensorConfig { process_noise: -0.1, ..base }, "process_noise"),
-        (SensorConfig { measurement_noise: 0.0, ..base }, "measurement_noise"),
-        (SensorConfig { outlier_max: 0.0, ..base }, "outlier_max"),
+        (
+            SensorConfig {
+                process_noise: -0.1,
+                ..base
+            },
+            "process_noise",
+        ),
+        (
+            SensorConfig {
+                measurement_noise: 0.0,
+                ..base
+            },
+            "measurement_noise",
+        ),
+        (
+            SensorConfig {
+                outlier_max: 0.0,
+                ..base
+            },
+            "outlier_max",
+        ),
     ];
     for (cfg, name) in cases {
         let e = Sensing::new(cfg, 2.0, 0.0, 0.0).unwrap_err().to_string();
