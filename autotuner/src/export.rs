@@ -392,6 +392,7 @@ mod tests {
             touchdown_speed: None,
             energy: 12.0,
             effort: 0.1,
+            chatter: 0.001,
             horizon: 5.0,
             steps: 1000,
         };
@@ -461,8 +462,9 @@ mod tests {
     fn csv_and_json_carry_everything() {
         let t = table();
         let csv = to_csv(&t);
-        assert_eq!(csv.lines().count(), 1 + 6);
-        assert!(csv.lines().all(|l| l.split(',').count() == 14), "{csv}");
+        assert_eq!(csv.lines().count(), 1 + 9, "tuned, Table 2 and Simulink rows: {csv}");
+        assert!(csv.lines().all(|l| l.split(',').count() == 15), "{csv}");
+        assert_eq!(csv.lines().filter(|l| l.contains(",simulink_defaults,")).count(), 3);
         let json: serde_json::Value = serde_json::from_str(&to_json(&t).expect("json")).expect("parses");
         assert_eq!(json["profiles"][1]["profile"], "minimum_energy");
         assert_eq!(json["tool_version"], env!("CARGO_PKG_VERSION"));

@@ -184,9 +184,10 @@ pub fn figure13_svg(title: &str, trace: &Trace) -> String {
     let top = Panel {
         y0: TOP,
         t: trange,
-        v: range([trace.z_ref.as_slice(), trace.z.as_slice()]),
+        v: range([trace.z_ref.as_slice(), trace.z.as_slice(), trace.z_meas.as_slice()]),
     };
     top.axes(&mut s, "altitude [m]");
+    top.line(&mut s, &trace.t, &trace.z_meas, "#ff7f0e", "2 2");
     top.line(&mut s, &trace.t, &trace.z_ref, "#1f77b4", "6 4");
     top.line(&mut s, &trace.t, &trace.z, "#d62728", "none");
     legend(
@@ -195,7 +196,8 @@ pub fn figure13_svg(title: &str, trace: &Trace) -> String {
         TOP + 16.0,
         &[
             ("z_ref (reference)", "#1f77b4", "6 4"),
-            ("z (closed loop)", "#d62728", "none"),
+            ("z (true, closed loop)", "#d62728", "none"),
+            ("z the controller saw", "#ff7f0e", "2 2"),
         ],
     );
     let bottom = Panel {
@@ -234,6 +236,9 @@ mod tests {
             z: z_ref.iter().map(|z| z + 0.01).collect(),
             vz_ref: vec![0.0; t.len()],
             vz: vec![0.0; t.len()],
+            z_meas: z_ref.iter().map(|z| z - 0.01).collect(),
+            vz_meas: vec![0.0; t.len()],
+            z_sonar: vec![f64::NAN; t.len()],
             thrust_cmd: vec![0.667; t.len()],
             thrust: vec![0.667; t.len()],
             energy: vec![0.0; t.len()],
@@ -243,7 +248,7 @@ mod tests {
         let svg = figure13_svg("minimum_time <Kp=1>", &trace);
         let doc = roxmltree::Document::parse(&svg).expect("well-formed XML");
         assert_eq!(doc.root_element().tag_name().name(), "svg");
-        assert_eq!(doc.descendants().filter(|n| n.has_tag_name("path")).count(), 4);
+        assert_eq!(doc.descendants().filter(|n| n.has_tag_name("path")).count(), 5);
         assert!(svg.contains("minimum_time &lt;Kp=1&gt;"));
         // Every path coordinate inside the drawing.
         for p in doc.descendants().filter(|n| n.has_tag_name("path")) {

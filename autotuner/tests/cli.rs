@@ -182,11 +182,30 @@ fn kp_without_kd_is_refused() {
 
 #[test]
 fn huge_measurement_delay_is_refused_with_its_range() {
-    let r = simulate_native(&["--measurement-delay", "100000"]);
+    let r = simulate_native(&["--sensing", "ideal", "--measurement-delay", "100000"]);
     assert_fails(&r, 2, "measurement-delay", &["100000", "[0, 1000]"]);
     // Negative does not parse as usize: clap (exit 2).
-    let r = simulate_native(&["--measurement-delay=-1"]);
+    let r = simulate_native(&["--sensing", "ideal", "--measurement-delay=-1"]);
     assert_fails(&r, 2, "--measurement-delay", &["-1"]);
+    // The realistic loop has its own delay.
+    let r = simulate_native(&["--measurement-delay", "2"]);
+    assert_fails(&r, 2, "--measurement-delay", &["--sensing ideal", "--sensor-delay"]);
+}
+
+#[test]
+fn bad_sensing_flags_are_refused_with_their_ranges() {
+    let r = simulate_native(&["--sensor-delay", "0"]);
+    assert_fails(&r, 2, "delay", &["[1, 1000]"]);
+    let r = simulate_native(&["--sonar-noise=-0.1"]);
+    assert_fails(&r, 2, "sonar_noise", &["[0, 10]"]);
+    let r = simulate_native(&["--noise-seed", "4000000000"]);
+    assert_fails(&r, 2, "--noise-seed", &["2147483647"]);
+    let r = simulate_native(&["--noise-seeds", "0"]);
+    assert_fails(&r, 2, "noise_seeds", &["[1, 1000]"]);
+    let r = simulate_native(&["--thrust-margin", "1.5"]);
+    assert_fails(&r, 2, "thrust_margin", &["(0, 1]"]);
+    let r = simulate_native(&["--thrust-margin", "0.4"]);
+    assert_fails(&r, 2, "thrust_margin", &["hover thrust"]);
 }
 
 #[test]
@@ -695,12 +714,14 @@ fn simulate_writes_csv_and_svg() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("t_s,z_ref_m,z_m,vz_ref_m_s,vz_m_s,thrust_cmd_n,thrust_n,energy_j")
+        Some("t_s,z_ref_m,z_m,vz_ref_m_s,vz_m_s,z_meas_m,vz_meas_m_s,z_sonar_m,thrust_cmd_n,thrust_n,energy_j")
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
         .collect();
-    assert!(rows.iter().all(|r| r.len() == 8));
+    assert!(rows.iter().all(|r| r.len() == 11 && r.iter().all(|x| x.is_finite())));
+    // The realistic loop: the controller saw the estimate, not the true altitude.
+    assert!(rows.iter().any(|r| r[5] != r[2]), "z_meas equals z everywhere");
     // The CLI's default scenario: minimum_energy, h 2 -> 0.5 m from t = 1 s, 2 s tail, dt 5 ms.
     let mut s = Scenario::paper(ProfileKind::MinimumEnergy);
     (s.h_start, s.h_end, s.t_start, s.tail, s.dt) = (2.0, 0.5, 1.0, 2.0, 0.005);

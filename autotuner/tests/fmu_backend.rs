@@ -1,12 +1,13 @@
 //! The FMU backend against the native one. Needs the built FMUs: set `AUTOTUNER_FMU_DIR` to the
-//! directory holding `2.0/` and `3.0/` with `QuadrotorPlant.fmu` and `LandingReference.fmu`
+//! directory holding `2.0/` and `3.0/` with `QuadrotorPlant.fmu`, `LandingReference.fmu` and
+//! `AltitudeSensing.fmu`
 //! (`target/fmu` after bundling). Without it these tests print why and pass.
 
 use autotuner::controller::Gains;
 use autotuner::fmu::{FmuBackend, FmuSet};
 use autotuner::objective::{BackendSpec, Evaluator};
 use autotuner::scenario::Scenario;
-use autotuner::sim::{simulate, NativeBackend};
+use autotuner::sim::{simulate_seed, NativeBackend};
 use landing::ProfileKind;
 use std::path::PathBuf;
 
@@ -25,38 +26,56 @@ const PAPER: [(ProfileKind, f64, f64); 3] = [
     (ProfileKind::VelocityPenalized, 4.424, 0.259),
 ];
 
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
 #[test]
-fn fmu_runs_equal_native_runs() {
+fn fmu_runs_equal_native_runs_bit_for_bit() {
     let Some(dirs) = fmu_dirs() else { return };
     for (version, dir) in dirs {
         let set = FmuSet::from_dir(&dir).unwrap_or_else(|e| panic!("FMI {version}: {e}"));
         assert!(set.info().iter().all(|i| i.fmi_version.starts_with(&version[..1])));
+        assert_eq!(set.info().len(), 3);
         let mut fmu = FmuBackend::new(&set).expect("instantiate");
-        // Several runs on the same instances: reset must restore everything.
-        for (kind, kp, kd) in PAPER.iter().chain(PAPER.iter()) {
-            let mut s = Scenario::paper(*kind);
+        // Several runs on the same instances, realistic and ideal loops interleaved, several
+        // noise seeds: reset must restore everything.
+        let realistic = PAPER.iter().map(|p| (p, true));
+        let ideal = PAPER.iter().map(|p| (p, false));
+        for (i, ((kind, kp, kd), real)) in realistic.clone().chain(ideal).chain(realistic).enumerate() {
+            let mut s = if real {
+                Scenario::paper(*kind)
+            } else {
+                Scenario::ideal(*kind)
+            };
             if *kind == ProfileKind::MinimumTime {
                 s.h_end = 0.0; // exercise touchdown too
             }
+            let seed = 10 + i as u64;
             let gains = Gains::pd(*kp, *kd);
-            let native = simulate(&mut NativeBackend::new(), &s, &gains, true).expect("native");
-            let via_fmu = simulate(&mut fmu, &s, &gains, true).expect("fmu");
+            let native = simulate_seed(&mut NativeBackend::new(), &s, &gains, seed, true).expect("native");
+            let via_fmu = simulate_seed(&mut fmu, &s, &gains, seed, true).expect("fmu");
             let (a, b) = (native.trace.expect("trace"), via_fmu.trace.expect("trace"));
-            assert_eq!(a.t.len(), b.t.len(), "FMI {version} {kind}: horizon");
-            let worst =
-                a.z.iter()
-                    .zip(&b.z)
-                    .chain(a.z_ref.iter().zip(&b.z_ref))
-                    .chain(a.thrust.iter().zip(&b.thrust))
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0, f64::max);
-            assert!(worst <= 1e-12, "FMI {version} {kind}: native and FMU differ by {worst}");
-            assert_eq!(native.metrics.steps, via_fmu.metrics.steps);
-            assert!((native.metrics.ise - via_fmu.metrics.ise).abs() <= 1e-12 * native.metrics.ise.max(1e-300));
-            eprintln!(
-                "FMI {version} {kind}: max difference {worst:e}, ISE {}",
-                via_fmu.metrics.ise
-            );
+            let label = format!("FMI {version} {kind} ({})", s.sensing.as_str());
+            for (name, x, y) in [
+                ("t", &a.t, &b.t),
+                ("z", &a.z, &b.z),
+                ("vz", &a.vz, &b.vz),
+                ("z_ref", &a.z_ref, &b.z_ref),
+                ("z_meas", &a.z_meas, &b.z_meas),
+                ("vz_meas", &a.vz_meas, &b.vz_meas),
+                ("z_sonar", &a.z_sonar, &b.z_sonar),
+                ("thrust_cmd", &a.thrust_cmd, &b.thrust_cmd),
+                ("thrust", &a.thrust, &b.thrust),
+                ("energy", &a.energy, &b.energy),
+            ] {
+                assert_eq!(bits(x), bits(y), "{label}: {name} differs");
+            }
+            assert_eq!(native.metrics, via_fmu.metrics, "{label}");
+            if real {
+                assert!(a.z_meas != a.z, "{label}: the controller must see the estimate");
+            }
+            eprintln!("{label}: bit-identical, ISE {}", via_fmu.metrics.ise);
         }
         assert_eq!(set.instantiations(), 1);
     }
@@ -93,8 +112,21 @@ fn wrong_fmu_in_a_slot_names_the_variable() {
     let Some(dirs) = fmu_dirs() else { return };
     let (_, dir) = &dirs[0];
     // The reference archive where the plant should be: its variables do not match.
-    let e = FmuSet::load(&dir.join("LandingReference.fmu"), &dir.join("LandingReference.fmu"))
-        .expect_err("must be refused")
-        .to_string();
+    let e = FmuSet::load(
+        &dir.join("LandingReference.fmu"),
+        &dir.join("LandingReference.fmu"),
+        &dir.join("AltitudeSensing.fmu"),
+    )
+    .expect_err("must be refused")
+    .to_string();
     assert!(e.contains("variable 'thrust_cmd'"), "{e}");
+    // The plant where the sensing chain should be.
+    let e = FmuSet::load(
+        &dir.join("QuadrotorPlant.fmu"),
+        &dir.join("LandingReference.fmu"),
+        &dir.join("QuadrotorPlant.fmu"),
+    )
+    .expect_err("must be refused")
+    .to_string();
+    assert!(e.contains("variable 'z'") && e.contains("causality"), "{e}");
 }
