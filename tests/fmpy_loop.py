@@ -1,11 +1,12 @@
 """The tuner's closed loop driven from Python by fmpy over the same FMUs.
 
-`closed_loop` is an independent implementation of the autotuner's master loop and PID
-(autotuner/src/sim.rs, autotuner/src/controller.rs): reference step -> controller -> plant input
--> plant step at dt = 5 ms, derivative on the error, hover feedforward, conditional-integration
-anti-windup, output clamped to [0, T_max]. test_fmpy_loop.py checks that it reproduces
-`autotuner simulate --backend fmu`; run this file as a script to time it against
-`autotuner bench` (the ratio in the README):
+`Loop` is an independent implementation of the autotuner's master loop, PID and cost
+(autotuner/src/sim.rs, controller.rs, objective.rs): controller on the sensing estimate (or the
+exact state in the ideal loop) -> plant input -> plant step, sensing step on the plant's held
+outputs, reference step, at dt = 5 ms; derivative on the error, conditional-integration
+anti-windup, output clamped. test_fmpy_loop.py checks that it reproduces `autotuner simulate`
+and `autotuner evaluate`; run this file as a script to time it against `autotuner bench` (the
+ratio in the README):
 
     .venv/bin/python tests/fmpy_loop.py [--runs 20]
 """
@@ -55,6 +56,8 @@ class Fmu:
         for name, value in params.items():
             if name == "profile":
                 (self.fmu.setInt64 if self.v3 else self.fmu.setInteger)([self.vr[name]], [value])
+            elif name == "seed":
+                (self.fmu.setInt32 if self.v3 else self.fmu.setInteger)([self.vr[name]], [value])
             else:
                 (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)([self.vr[name]], [value])
         self.fmu.enterInitializationMode()
@@ -65,61 +68,124 @@ class Fmu:
         get = self.fmu.getFloat64 if self.v3 else self.fmu.getReal
         return lambda: get(vrs)
 
-    def setter(self, name):
-        vr = [self.vr[name]]
+    def setter(self, *names):
+        vrs = [self.vr[n] for n in names]
         put = self.fmu.setFloat64 if self.v3 else self.fmu.setReal
-        return lambda x: put(vr, [x])
+        return lambda *x: put(vrs, list(x))
 
     def close(self):
-        self.fmu.terminate()
+        if not self.fresh:  # initialised at least once
+            self.fmu.terminate()
         self.fmu.freeInstance()
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+MARGIN = 0.92  # the realistic loop's share of T_max (totalThrustMaxRelative)
+UNDERSHOOT_WEIGHT = 1e3
+CHATTER_WEIGHT = 5.0
+TOLERANCE = {True: 0.02, False: 0.01}  # undershoot tolerated: realistic, ideal loop [m]
+
+
 class Loop:
-    """The plant and reference FMUs of one FMI version, reused across runs (reset, as the tuner)."""
+    """The plant, reference and sensing FMUs of one FMI version, reused across runs (reset, as
+    the tuner does).
+
+    `run` is the realistic loop by default: the controller sees the AltitudeSensing estimate,
+    uses the reference's feedforward, is limited to 92 % of T_max, and the reference is planned
+    for that thrust (its omega_max times sqrt(0.92)). `realistic=False` is the paper's ideal
+    loop (exact z, vz; hover feedforward; the whole thrust range)."""
 
     def __init__(self, fmu_dir: pathlib.Path):
         self.plant = Fmu(fmu_dir / "QuadrotorPlant.fmu", "plant")
         self.reference = Fmu(fmu_dir / "LandingReference.fmu", "reference")
+        self.sensing = Fmu(fmu_dir / "AltitudeSensing.fmu", "sensing")
+        starts = {v.name: v.start for v in self.plant.md.modelVariables}
+        self.omega_max = float(starts["omega_max"])
 
-    def run(self, profile, kp, kd, ki=0.01, h_start=2.0, h_end=0.5, t_start=1.0, tail=2.0, dt=0.005):
+    def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
+            tail=2.0, dt=0.005):
+        """One run; returns (rows as `autotuner simulate` writes them, metrics)."""
         m, g = 0.068, 9.81
         hover = m * g
+        margin = MARGIN if realistic else 1.0
         self.plant.setup(z0=h_start, vz0=0.0, thrust_cmd=hover)
-        self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start)
+        self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
+                             omega_max=self.omega_max * math.sqrt(margin))
         duration = self.reference.getter("duration")()[0]
-        t_max = self.plant.getter("T_max")()[0]
-        read_p = self.plant.getter("z", "vz", "thrust", "energy")
-        read_r = self.reference.getter("z_ref", "vz_ref")
+        t_max = margin * self.plant.getter("T_max")()[0]
+        read_p = self.plant.getter("z", "vz", "az", "thrust", "energy")
+        read_r = self.reference.getter("z_ref", "vz_ref", "thrust_ff")
         put_u = self.plant.setter("thrust_cmd")
+        z, vz, az, thrust, energy = read_p()
+        if realistic:
+            put_s = self.sensing.setter("z", "vz", "az")
+            put_s(z, vz, az)
+            self.sensing.setup(sample_time=dt, seed=seed)
+            read_s = self.sensing.getter("z_sonar", "z_est", "vz_est")
+            step_s = self.sensing.fmu.doStep
+            sonar, z_seen, vz_seen = read_s()
         step_p, step_r = self.plant.fmu.doStep, self.reference.fmu.doStep
         steps = max(1, math.ceil(((t_start + duration + tail) / dt) * (1.0 - 1e-12)))
-        z_ref, vz_ref = read_r()
-        z, vz, thrust, energy = read_p()
+        z_ref, vz_ref, thrust_ff = read_r()
         t, integral, u = 0.0, 0.0, hover
+        ise, last, under, chatter, feedback = 0.0, None, 0.0, 0.0, 0.0
         rows = []
-        for _ in range(steps):
+
+        def score(t, z_ref, z):
+            nonlocal ise, last, under
             e = z_ref - z
-            base = hover + kp * e + kd * (vz_ref - vz)
+            if last is not None:
+                tp, ep = last
+                ise += 0.5 * (t - tp) * (ep * ep + e * e)
+            last = (t, e)
+            under = max(under, h_end - z)
+
+        for _ in range(steps):
+            if not realistic:
+                sonar, z_seen, vz_seen = math.nan, z, vz
+            ff = thrust_ff if realistic else hover
+            e = z_ref - z_seen
+            base = ff + kp * e + kd * (vz_ref - vz_seen)
             candidate = integral + e * dt
             with_i = base + ki * candidate
             if not ((with_i > t_max and ki * e > 0.0) or (with_i < 0.0 and ki * e < 0.0)):
                 integral = candidate
             u = min(max(base + ki * integral, 0.0), t_max)
-            rows.append((t, z_ref, z, vz_ref, vz, u, thrust, energy))
+            chatter += (u - ff - feedback) * (u - ff - feedback)
+            feedback = u - ff
+            score(t, z_ref, z)
+            rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
+            held = (z, vz, az)
             put_u(u)
             step_p(t, dt)
-            z, vz, thrust, energy = read_p()
+            z, vz, az, thrust, energy = read_p()
+            if realistic:
+                put_s(*held)
+                step_s(t, dt)
+                sonar, z_seen, vz_seen = read_s()
             step_r(t, dt)
-            z_ref, vz_ref = read_r()
+            z_ref, vz_ref, thrust_ff = read_r()
             t += dt
-        rows.append((t, z_ref, z, vz_ref, vz, u, thrust, energy))
-        return rows
+        score(t, z_ref, z)
+        if not realistic:
+            z_seen, vz_seen = z, vz
+        rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
+        jitter = math.sqrt(chatter / steps) / hover
+        cost = (ise + UNDERSHOOT_WEIGHT * max(max(under, 0.0) - TOLERANCE[realistic], 0.0)
+                + (CHATTER_WEIGHT if realistic else 0.0) * jitter * jitter)
+        return rows, {"ise": ise, "undershoot": max(under, 0.0), "cost": cost}
+
+    def evaluate(self, profile, kp, kd, seeds=(1, 2, 3, 4), **kw):
+        """The tuner's cost: the mean of the runs' costs over the noise seeds."""
+        total = 0.0
+        for seed in seeds:
+            total += self.run(profile, kp, kd, seed=seed, **kw)[1]["cost"]
+        return total / len(seeds)
 
     def close(self):
         self.plant.close()
         self.reference.close()
+        self.sensing.close()
 
 
 def fmu_root() -> pathlib.Path:
@@ -141,7 +207,7 @@ def main():
     loop.run(args.profile, kp, kd)  # warm-up
     t0 = time.perf_counter()
     for _ in range(args.runs):
-        rows = loop.run(args.profile, kp, kd)
+        rows, _ = loop.run(args.profile, kp, kd)
     fmpy_rate = args.runs / (time.perf_counter() - t0)
     loop.close()
     out = subprocess.run([str(autotuner_bin()), "bench", "--json", "--seconds", "2", "--profile", args.profile,

@@ -1,6 +1,10 @@
-"""fmpy and our importer (the fmi crate, through `autotuner simulate`) give the same closed loop."""
+"""fmpy and our importer (the fmi crate, through `autotuner simulate` and `autotuner evaluate`)
+give the same closed loop: the realistic three-FMU loop and the paper's ideal one."""
 
 import csv
+import json
+import math
+import struct
 import subprocess
 
 import pytest
@@ -8,22 +12,55 @@ import pytest
 from fmpy_loop import PAPER_GAINS, Loop, autotuner_bin, fmu_root
 
 
+def bits(x):
+    return struct.pack("<d", x)
+
+
+def cli_trace(version, profile, kp, kd, tmp_path, *extra):
+    out = tmp_path / "trace.csv"
+    subprocess.run([str(autotuner_bin()), "simulate", "--profile", profile, "--kp", repr(kp), "--kd", repr(kd),
+                    "--fmu-dir", str(fmu_root() / version), "--csv", str(out), *extra],
+                   check=True, capture_output=True)
+    with open(out) as f:
+        return [tuple(float(x) for x in r) for r in list(csv.reader(f))[1:]]
+
+
+@pytest.mark.parametrize("realistic", [True, False], ids=["realistic", "ideal"])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("profile", sorted(PAPER_GAINS))
-def test_fmpy_loop_matches_autotuner(version, profile, tmp_path):
+def test_fmpy_loop_matches_autotuner_bit_for_bit(version, profile, realistic, tmp_path):
     kp, kd = PAPER_GAINS[profile]
     loop = Loop(fmu_root() / version)
     try:
-        first = loop.run(profile, kp, kd)
-        again = loop.run(profile, kp, kd)  # reused after reset, as the tuner does
+        first, _ = loop.run(profile, kp, kd, realistic=realistic)
+        again, _ = loop.run(profile, kp, kd, realistic=realistic)  # reused after reset, as the tuner does
     finally:
         loop.close()
-    assert first == again
-    out = tmp_path / "trace.csv"
-    subprocess.run([str(autotuner_bin()), "simulate", "--profile", profile, "--kp", str(kp), "--kd", str(kd),
-                    "--fmu-dir", str(fmu_root() / version), "--csv", str(out)], check=True, capture_output=True)
-    with open(out) as f:
-        rows = [tuple(float(x) for x in r) for r in list(csv.reader(f))[1:]]
+    assert [tuple(map(bits, r)) for r in first] == [tuple(map(bits, r)) for r in again]
+    rows = cli_trace(version, profile, kp, kd, tmp_path, *([] if realistic else ["--sensing", "ideal"]))
     assert len(rows) == len(first)
-    worst = max(abs(a - b) for ra, rb in zip(rows, first) for a, b in zip(ra, rb))
-    assert worst == 0.0, f"largest difference {worst}"
+    for i, (ra, rb) in enumerate(zip(rows, first)):
+        assert tuple(map(bits, ra)) == tuple(map(bits, rb)), f"row {i}: autotuner {ra} fmpy {rb}"
+    if realistic:
+        assert any(r[5] != r[2] for r in first), "the controller must see the estimate, not z"
+    else:
+        assert all(math.isnan(r[7]) for r in first), "no sonar in the ideal loop"
+
+
+def tuned_gains(profile):
+    out = subprocess.run([str(autotuner_bin()), "tune", "--profile", profile, "--json", "--quiet",
+                          "--fmu-dir", str(fmu_root() / "2.0")], check=True, capture_output=True, text=True).stdout
+    return json.loads(out)["profiles"][0]
+
+
+@pytest.mark.parametrize("profile", ["minimum_energy", "velocity_penalized"])
+def test_fmpy_reproduces_the_tuners_cost_for_the_tuned_gains(profile):
+    row = tuned_gains(profile)
+    g = row["gains"]
+    loop = Loop(fmu_root() / "2.0")
+    try:
+        cost = loop.evaluate(profile, g["kp"], g["kd"], ki=g["ki"], seeds=tuple(row["scenario"]["noise_seeds"]))
+    finally:
+        loop.close()
+    want = row["evaluation"]["cost"]
+    assert abs(cost - want) <= 1e-12 * want, f"fmpy {cost!r}, tuner {want!r}"

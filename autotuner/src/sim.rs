@@ -238,7 +238,8 @@ impl Backend for NativeBackend {
 
 /// The recorded signals of a run, one entry per communication point `t_k` (k = 0..=N).
 /// `thrust_cmd` at `t_k` is the command held over `[t_k, t_k + dt]`; at the last point it
-/// repeats the previous command.
+/// repeats the previous command, and the measurement is the newest (the estimate at the end, or
+/// the exact state in the ideal loop).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Trace {
     /// Time [s].
@@ -542,13 +543,8 @@ pub fn simulate_seed(
     let mut t = 0.0;
     let mut u = v.hover_thrust();
     let (mut effort, mut chatter, mut feedback) = (0.0, 0.0, 0.0);
-    let mut seen = Measured {
-        z: p.z,
-        vz: p.vz,
-        z_sonar: f64::NAN,
-    };
     for _ in 0..steps {
-        seen = match &sensed {
+        let seen = match &sensed {
             Some(s) => Measured {
                 z: s.z_est,
                 vz: s.vz_est,
@@ -603,7 +599,19 @@ pub fn simulate_seed(
     }
     scorer.push(t, &r, &p);
     if let Some(tr) = trace.as_mut() {
-        tr.push(t, &r, &p, &seen, u);
+        let newest = match &sensed {
+            Some(s) => Measured {
+                z: s.z_est,
+                vz: s.vz_est,
+                z_sonar: s.z_sonar,
+            },
+            None => Measured {
+                z: p.z,
+                vz: p.vz,
+                z_sonar: f64::NAN,
+            },
+        };
+        tr.push(t, &r, &p, &newest, u);
     }
     let chatter = (chatter / steps as f64).sqrt();
     Ok(Run {

@@ -1,4 +1,4 @@
-//! Misuse of the real QuadrotorPlant and LandingReference FMUs through our importer side, the
+//! Misuse of the real QuadrotorPlant, LandingReference and AltitudeSensing FMUs through our importer side, the
 //! `fmi` crate (the fmpy suite in tests/ does the same through fmpy and checks the log messages):
 //! every bad call is an error status, and the instance recovers through reset. Needs
 //! `AUTOTUNER_FMU_DIR` (target/fmu after bundling); without it the tests print why and pass.
@@ -17,12 +17,20 @@ const ETA: u32 = 109;
 const PROFILE: u32 = 20;
 const BETA: u32 = 24;
 const DURATION: u32 = 30;
+const S_Z: u32 = 1;
+const S_Z_EST: u32 = 6;
+const S_SAMPLE_TIME: u32 = 20;
+const S_SONAR_NOISE: u32 = 21;
+const S_DELAY: u32 = 24;
+const S_KF_R: u32 = 26;
+const S_SEED: u32 = 28;
 
 /// The calls the cases need, for both FMI versions.
 trait Host {
     fn set(&mut self, vr: u32, x: f64) -> bool;
     fn get(&mut self, vr: u32) -> Option<f64>;
     fn set_enum(&mut self, vr: u32, x: i32) -> bool;
+    fn set_int(&mut self, vr: u32, x: i32) -> bool;
     fn init(&mut self) -> bool;
     fn step(&mut self, t: f64, h: f64) -> bool;
     fn reset(&mut self) -> bool;
@@ -41,6 +49,9 @@ impl Host for fmi::fmi2::instance::InstanceCS {
     fn set_enum(&mut self, vr: u32, x: i32) -> bool {
         use fmi::fmi2::instance::Common as _;
         self.set_integer(&[vr], &[x]).is_ok()
+    }
+    fn set_int(&mut self, vr: u32, x: i32) -> bool {
+        self.set_enum(vr, x)
     }
     fn init(&mut self) -> bool {
         FmiInstance::enter_initialization_mode(self, None, 0.0, None).is_ok()
@@ -68,6 +79,10 @@ impl Host for fmi::fmi3::instance::InstanceCS {
     fn set_enum(&mut self, vr: u32, x: i32) -> bool {
         use fmi::fmi3::GetSet as _;
         self.set_int64(&[vr], &[i64::from(x)]).is_ok()
+    }
+    fn set_int(&mut self, vr: u32, x: i32) -> bool {
+        use fmi::fmi3::GetSet as _;
+        self.set_int32(&[vr], &[x]).is_ok()
     }
     fn init(&mut self) -> bool {
         FmiInstance::enter_initialization_mode(self, None, 0.0, None).is_ok()
@@ -142,6 +157,37 @@ fn reference_misuse(r: &mut dyn Host) {
     assert!((duration - 1.964078).abs() < 1e-6, "{duration}");
 }
 
+/// The sensing cases.
+fn sensing_misuse(s: &mut dyn Host) {
+    let ok_run = |s: &mut dyn Host| {
+        assert!(s.reset(), "reset after an error");
+        assert!(s.init(), "initialisation after reset");
+        assert!(s.step(0.0, 0.005), "a normal step after reset");
+        assert!(s.get(S_Z_EST).is_some_and(|z| (z - 2.0).abs() < 0.1));
+    };
+    ok_run(s);
+    assert!(!s.step(0.005, 0.01), "a step of 10 ms with sample_time 5 ms");
+    ok_run(s);
+    assert!(s.reset());
+    assert!(!s.set(S_SONAR_NOISE, -0.01), "negative sonar noise");
+    ok_run(s);
+    assert!(s.reset());
+    assert!(!s.set(S_KF_R, 0.0), "R = 0");
+    ok_run(s);
+    assert!(s.reset());
+    for d in [0, 1001] {
+        assert!(!s.set_int(S_DELAY, d), "delay {d}");
+        ok_run(s);
+        assert!(s.reset());
+    }
+    assert!(!s.set_int(S_SEED, -1), "negative seed");
+    ok_run(s);
+    assert!(!s.set(S_Z, f64::NAN), "NaN altitude input");
+    ok_run(s);
+    assert!(!s.set(S_SAMPLE_TIME, 0.01), "a fixed parameter after initialisation");
+    ok_run(s);
+}
+
 #[test]
 fn fmi2_misuse_is_an_error_and_recoverable() {
     let Some(d) = dir() else { return };
@@ -153,6 +199,9 @@ fn fmi2_misuse_is_an_error_and_recoverable() {
         .instantiate_cs("reference", false, false)
         .expect("instantiate");
     reference_misuse(&mut r);
+    let sensing: Fmi2Import = fmi::import::from_path(d.join("2.0/AltitudeSensing.fmu")).expect("import");
+    let mut s = sensing.instantiate_cs("sensing", false, false).expect("instantiate");
+    sensing_misuse(&mut s);
 }
 
 #[test]
@@ -169,4 +218,9 @@ fn fmi3_misuse_is_an_error_and_recoverable() {
         .instantiate_cs("reference", false, false, false, false, &[])
         .expect("instantiate");
     reference_misuse(&mut r);
+    let sensing: Fmi3Import = fmi::import::from_path(d.join("3.0/AltitudeSensing.fmu")).expect("import");
+    let mut s = sensing
+        .instantiate_cs("sensing", false, false, false, false, &[])
+        .expect("instantiate");
+    sensing_misuse(&mut s);
 }
