@@ -1,7 +1,7 @@
-"""Shared fixtures and helpers for the fmpy tests of the two co-simulation FMUs.
+"""Shared fixtures and helpers for the fmpy tests of the three co-simulation FMUs.
 
 The FMUs are located through AUTOTUNER_FMU_DIR (default <repo>/target/fmu, laid out as
-{2.0,3.0}/{QuadrotorPlant,LandingReference}.fmu) and the native reference numbers come from
+{2.0,3.0}/{QuadrotorPlant,LandingReference,AltitudeSensing}.fmu) and the native reference numbers come from
 the CLI at AUTOTUNER_BIN (default <repo>/target/release/autotuner). Both are produced by
 `cargo run --release -p autotuner -- bundle`; if either is missing the tests FAIL (they never
 skip), because CI always bundles first.
@@ -50,7 +50,7 @@ from fmpy.logging import addLoggerProxy
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 VERSIONS = ("2.0", "3.0")
-MODELS = ("QuadrotorPlant", "LandingReference")
+MODELS = ("QuadrotorPlant", "LandingReference", "AltitudeSensing")
 PROFILES = ("minimum_time", "minimum_energy", "velocity_penalized", "velocity_penalized_paper")
 
 DT = 0.005  # the default experiment's step [s]
@@ -61,6 +61,7 @@ STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 PLANT_OUTPUTS = ("z", "vz", "az", "thrust", "omega", "power", "energy", "on_ground", "touchdown_speed")
 REFERENCE_OUTPUTS = ("z_ref", "vz_ref", "az_ref", "thrust_ff", "landed")
+SENSING_OUTPUTS = ("z_sonar", "az_imu", "z_est", "vz_est")
 BOOLEAN_OUTPUTS = {"on_ground", "landed"}
 
 # --------------------------------------------------------------------------------------------
@@ -89,7 +90,7 @@ def fmu_path(model: str, version: str) -> pathlib.Path:
 
 @pytest.fixture(scope="session", autouse=True)
 def required_artifacts():
-    """Every test needs the four FMUs; the trace tests also need the CLI. Fail, don't skip."""
+    """Every test needs the six FMUs; the trace tests also need the CLI. Fail, don't skip."""
     missing = [str(fmu_dir() / v / f"{m}.fmu") for v in VERSIONS for m in MODELS]
     missing = [p for p in missing if not pathlib.Path(p).is_file()]
     if missing:
@@ -526,6 +527,32 @@ def run_reference(sim: Sim, n_steps, k0=0, outputs=REFERENCE_OUTPUTS) -> dict[st
     rec = {n: [] for n in outputs}
     for k in range(k0, k0 + n_steps):
         sim.do_step(k * DT, DT)
+        for n, v in zip(outputs, sim.get(*outputs)):
+            rec[n].append(v)
+    return rec
+
+
+def sensing_inputs(n: int, k0: int = 0) -> list[tuple[float, float, float]]:
+    """(z, vz, az) of a descent from 2 m: a cosine from 2 m to 0.3 m over 2 s (through the sonar's
+    0.44 m floor), then resting; sampled every DT from step k0."""
+    out = []
+    for k in range(k0, k0 + n):
+        t = k * DT
+        if t < 2.0:
+            w = math.pi / 2.0
+            out.append((1.15 + 0.85 * math.cos(w * t), -0.85 * w * math.sin(w * t), -0.85 * w * w * math.cos(w * t)))
+        else:
+            out.append((0.3, 0.0, 0.0))
+    return out
+
+
+def run_sensing(sim: Sim, inputs, k0=0, outputs=SENSING_OUTPUTS) -> dict[str, list]:
+    """Drives an initialized AltitudeSensing: inputs[i] = (z, vz, az) held over step k0 + i;
+    returns the outputs after every step."""
+    rec = {n: [] for n in outputs}
+    for i, (z, vz, az) in enumerate(inputs):
+        sim.set(z=z, vz=vz, az=az)
+        sim.do_step((k0 + i) * DT, DT)
         for n, v in zip(outputs, sim.get(*outputs)):
             rec[n].append(v)
     return rec

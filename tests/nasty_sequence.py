@@ -13,7 +13,9 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from conftest import DT, MODELS, PLANT_OUTPUTS, REFERENCE_OUTPUTS, VERSIONS, Sim, status_of  # noqa: E402
+from conftest import DT, MODELS, PLANT_OUTPUTS, REFERENCE_OUTPUTS, SENSING_OUTPUTS, VERSIONS, Sim, status_of  # noqa: E402
+
+OUTPUTS = {"QuadrotorPlant": PLANT_OUTPUTS, "LandingReference": REFERENCE_OUTPUTS, "AltitudeSensing": SENSING_OUTPUTS}
 
 calls = 0
 
@@ -34,7 +36,7 @@ def recover(sim):
 
 def all_calls(sim, rng):
     """Every kind of call once, with plausible and implausible arguments."""
-    outputs = PLANT_OUTPUTS if sim.model == "QuadrotorPlant" else REFERENCE_OUTPUTS
+    outputs = OUTPUTS[sim.model]
     t = sim.time
     for fn, args in [
         (sim.fmu.doStep, (t, DT)),
@@ -97,7 +99,7 @@ def fuzz_states(sim, rng):
             poke(sim.free_state, holder[0])
             for _ in range(3):
                 poke(sim.step)
-            poke(sim.get, *(PLANT_OUTPUTS if sim.model == "QuadrotorPlant" else REFERENCE_OUTPUTS))
+            poke(sim.get, *OUTPUTS[sim.model])
         recover(sim)
 
 

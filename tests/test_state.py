@@ -7,11 +7,14 @@ from conftest import (
     MODELS,
     PLANT_OUTPUTS,
     REFERENCE_OUTPUTS,
+    SENSING_OUTPUTS,
     VERSIONS,
     Sim,
     assert_bit_identical,
     run_plant,
     run_reference,
+    run_sensing,
+    sensing_inputs,
     thrust_table,
 )
 
@@ -22,6 +25,8 @@ ONE_SECOND = round(1.0 / DT)
 PARAMETERS = {
     "QuadrotorPlant": dict(z0=2.0, vz0=-0.5, tau_motor=0.02),
     "LandingReference": dict(profile=3, h_start=2.0, h_end=0.5, t_start=0.5),
+    # A longer delay line and a seed: the state holds the noise generator and the line.
+    "AltitudeSensing": dict(delay=3, seed=7),
 }
 
 
@@ -29,6 +34,8 @@ def drive(sim, k0, n):
     """n steps from k0 dt; returns every output after each step (and the time)."""
     if sim.model == "QuadrotorPlant":
         rec = run_plant(sim, thrust_table()[k0 : k0 + n], k0, outputs=PLANT_OUTPUTS + ("time",))
+    elif sim.model == "AltitudeSensing":
+        rec = run_sensing(sim, sensing_inputs(n, k0), k0, outputs=SENSING_OUTPUTS + ("time",))
     else:
         rec = run_reference(sim, n, k0, outputs=REFERENCE_OUTPUTS + ("time",))
     return rec

@@ -23,6 +23,9 @@ pub enum Command {
     ReferenceTrace(ReferenceTraceArgs),
     /// The plant flown open-loop under a thrust table, as CSV (straight from the `landing` crate).
     PlantTrace(PlantTraceArgs),
+    /// The sensing chain (sonar, accelerometer, delay, Kalman filter) fed a table of true states,
+    /// as CSV (straight from the `landing` crate).
+    SensingTrace(SensingTraceArgs),
     /// Build the FMU libraries (release) and write target/fmu/{2.0,3.0}/*.fmu.
     Bundle(BundleArgs),
     /// Tune the altitude controller for each profile (through the FMUs by default), print the
@@ -366,6 +369,33 @@ pub struct PlantTraceArgs {
     /// Motor time constant [s] (0: static motor map).
     #[arg(long, default_value_t = 0.0)]
     pub tau_motor: f64,
+}
+
+/// Arguments of `sensing-trace`.
+#[derive(Debug, clap::Args)]
+pub struct SensingTraceArgs {
+    /// File with one true state `z,vz,az` [m, m/s, m/s^2] per line, held one sample each (the
+    /// first row is also the initial state).
+    #[arg(long)]
+    pub states: std::path::PathBuf,
+    /// Sample time [s].
+    #[arg(long, default_value_t = 0.005)]
+    pub dt: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Exact readings.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Sonar noise standard deviation [m].
+    #[arg(long, default_value_t = 0.02)]
+    pub sonar_noise: f64,
+    /// Accelerometer noise standard deviation [m/s^2].
+    #[arg(long, default_value_t = 0.273)]
+    pub accel_noise: f64,
+    /// Sensor delay [samples].
+    #[arg(long, default_value_t = 1)]
+    pub delay: usize,
 }
 
 /// Arguments of `profiles`.

@@ -94,6 +94,22 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 traces::plant_csv(&vehicle, a.z0, a.vz0, &thrust, a.dt).map_err(usage)?
             );
         }
+        Command::SensingTrace(a) => {
+            let text = std::fs::read_to_string(&a.states)
+                .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
+            let states = traces::parse_state_table(&text)
+                .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
+            let config = landing::SensorConfig {
+                sample_time: a.dt,
+                seed: a.seed,
+                noise: !a.no_noise,
+                sonar_noise: a.sonar_noise,
+                accel_noise: a.accel_noise,
+                delay: a.delay,
+                ..landing::SensorConfig::rolling_spider()
+            };
+            print!("{}", traces::sensing_csv(config, &states).map_err(usage)?);
+        }
         Command::Tune(a) => commands::tune(a)?,
         Command::Simulate(a) => commands::simulate(a)?,
         Command::Evaluate(a) => commands::evaluate(a)?,

@@ -1,8 +1,8 @@
-//! Open-loop traces straight from `landing`: a profile sampled on a time grid, and the plant
-//! flown under a thrust table. They are the native side of the FMU comparisons (fmpy and the
+//! Open-loop traces straight from `landing`: a profile sampled on a time grid, the plant
+//! flown under a thrust table, and the sensing chain fed a table of true states. They are the native side of the FMU comparisons (fmpy and the
 //! `fmi` importer must reproduce them) and a quick look for users.
 
-use landing::{build, Descent, Plant, ProfileKind, ProfileOptions, Vehicle};
+use landing::{build, Descent, Plant, ProfileKind, ProfileOptions, Sensing, SensorConfig, Vehicle};
 use std::fmt::Write as _;
 
 /// A profile sampled at `t = k dt`, k = 0..=round(stop/dt), as CSV
@@ -50,6 +50,60 @@ pub fn plant_csv(vehicle: &Vehicle, z0: f64, vz0: f64, thrust: &[f64], dt: f64) 
         row((k + 1) as f64 * dt, &o);
     }
     Ok(s)
+}
+
+/// The sensing chain of `config` started at the first row of `states` (z [m], vz [m/s], az
+/// [m/s^2]) and stepped once per row (the row's z and az held over the sample). CSV
+/// `t,z_sonar,az_imu,z_est,vz_est`, the first row the initial output and one row after each
+/// step, at `t = k config.sample_time`.
+pub fn sensing_csv(config: SensorConfig, states: &[[f64; 3]]) -> landing::Result<String> {
+    let [z0, vz0, az0] = *states.first().ok_or(landing::Error::OutOfRange {
+        name: "inputs",
+        value: 0.0,
+        allowed: "need at least one row".into(),
+    })?;
+    let mut chain = Sensing::new(config, z0, vz0, az0)?;
+    let mut s = String::from("t,z_sonar,az_imu,z_est,vz_est\n");
+    let mut row = |t: f64, o: &landing::SensingOutput| {
+        let _ = writeln!(s, "{t:?},{:?},{:?},{:?},{:?}", o.z_sonar, o.az_imu, o.z_est, o.vz_est);
+    };
+    row(0.0, &chain.output());
+    for (k, &[z, _, az]) in states.iter().enumerate() {
+        let o = chain.step(z, az)?;
+        row((k + 1) as f64 * config.sample_time, &o);
+    }
+    Ok(s)
+}
+
+/// Reads a table of true states for [`sensing_csv`]: `z,vz,az` per line; blank lines, `#`
+/// comments and a non-numeric header line are skipped.
+pub fn parse_state_table(text: &str) -> Result<Vec<[f64; 3]>, String> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let parsed: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+        match parsed {
+            Ok(v) if v.len() == 3 && v.iter().all(|x| x.is_finite()) => out.push([v[0], v[1], v[2]]),
+            Ok(v) if v.len() == 3 => return Err(format!("state table line {}: a value is not finite", i + 1)),
+            Ok(v) => {
+                return Err(format!(
+                    "state table line {}: {} fields, expected 3 (z,vz,az)",
+                    i + 1,
+                    v.len()
+                ))
+            }
+            Err(_) if out.is_empty() && i == 0 => {} // a header
+            Err(_) => return Err(format!("state table line {}: '{line}' is not three numbers", i + 1)),
+        }
+    }
+    if out.is_empty() {
+        return Err("state table has no rows".into());
+    }
+    Ok(out)
 }
 
 /// Reads a thrust table: one value [N] per line (or the last comma-separated field of each
