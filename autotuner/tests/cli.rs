@@ -800,3 +800,26 @@ fn help_and_usage_errors_exit_as_documented() {
     let r = run(&["simulate", "--fmi-version", "1.0"]);
     assert_fails(&r, 2, "--fmi-version", &["1.0", "2.0"]);
 }
+
+#[test]
+fn tune_through_the_fmus_gives_the_same_gains_on_one_or_two_threads() {
+    let Some(dir) = std::env::var_os("AUTOTUNER_FMU_DIR") else {
+        eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
+        return;
+    };
+    let fmus = Path::new(&dir).join("2.0");
+    let gains = |threads: &str| {
+        let out = Command::new(BIN)
+            .args(["tune", "--profile", "minimum_energy", "--json", "--quiet", "--fmu-dir"])
+            .arg(&fmus)
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        let row = &v["profiles"][0];
+        assert_eq!(row["scenario"]["sensing"], "realistic");
+        (row["gains"].to_string(), row["evaluation"]["cost"].to_string())
+    };
+    assert_eq!(gains("1"), gains("2"));
+}
