@@ -185,7 +185,8 @@ pub unsafe fn no_such_type<M: Model>(c: *mut c_void, rule: &Rule, vr: *const u32
     }
 }
 
-/// getFMUState: a new boxed snapshot, or overwrite the one `*state` points to.
+/// getFMUState: a new FMU state, or overwrite the one `*state` points to (which must be one
+/// of this instance's live states).
 ///
 /// # Safety
 /// See the module documentation.
@@ -195,23 +196,25 @@ pub unsafe fn get_fmu_state<M: Model>(c: *mut c_void, rule: &Rule, state: *mut *
         simple(c, rule, |inst: &mut Instance<M>| {
             let slot = out_one(state, "FMUstate")?;
             let snap = inst.snapshot();
-            match (*slot).cast::<Snapshot<M>>().as_mut() {
-                Some(existing) => *existing = snap,
-                None => *slot = Box::into_raw(Box::new(snap)).cast(),
+            if slot.is_null() {
+                *slot = inst.new_fmu_state(snap);
+            } else {
+                let existing = inst.checked_fmu_state(*slot)?;
+                // SAFETY: a live state of this instance (checked), a separate allocation.
+                *existing = snap;
             }
             Ok(())
         })
     }
 }
 
-/// The snapshot behind an FMU state pointer.
-///
-/// # Safety
-/// `p` is NULL or a live snapshot of this library for `M`.
-unsafe fn snapshot_ref<'a, M: Model>(p: *mut c_void) -> Outcome<&'a Snapshot<M>> {
-    // SAFETY: non-NULL FMU state pointers were produced by `get_fmu_state` /
-    // `deserialize_fmu_state` for `M` (caller contract).
-    unsafe { p.cast::<Snapshot<M>>().as_ref() }.ok_or_else(|| error("FMUstate is NULL"))
+/// The snapshot behind an FMU state pointer, if it is one of `inst`'s live states.
+fn snapshot_ref<'a, M: Model>(inst: &Instance<M>, p: *mut c_void) -> Outcome<&'a Snapshot<M>> {
+    let p = inst.checked_fmu_state(p)?;
+    // SAFETY: a live state of this instance (checked just now); it is a separate allocation
+    // that stays alive until freeFMUState / freeInstance, neither of which can run during
+    // the current call.
+    Ok(unsafe { &*p })
 }
 
 /// setFMUState.
@@ -222,26 +225,29 @@ pub unsafe fn set_fmu_state<M: Model>(c: *mut c_void, rule: &Rule, state: *mut c
     // SAFETY: forwarded contract.
     unsafe {
         simple(c, rule, |inst: &mut Instance<M>| {
-            inst.restore(snapshot_ref(state)?);
+            let snap = snapshot_ref(inst, state)?;
+            inst.restore(snap);
             Ok(())
         })
     }
 }
 
-/// freeFMUState: frees `*state` and sets it to NULL (NULL `*state` is a no-op).
+/// freeFMUState: frees `*state` and sets it to NULL. A NULL `state` or `*state` is ignored
+/// (FMI 2.0 2.1.8 / FMI 3.0 2.2.6.4: "If a null pointer is provided, the call is ignored");
+/// a pointer that is not one of this instance's live states is refused untouched.
 ///
 /// # Safety
 /// See the module documentation.
 pub unsafe fn free_fmu_state<M: Model>(c: *mut c_void, rule: &Rule, state: *mut *mut c_void) -> Status {
     // SAFETY: forwarded contract.
     unsafe {
-        simple(c, rule, |_: &mut Instance<M>| {
-            let slot = out_one(state, "FMUstate")?;
-            if !slot.is_null() {
-                // SAFETY: the snapshot was boxed by this library and is released now.
-                drop(Box::from_raw((*slot).cast::<Snapshot<M>>()));
-                *slot = std::ptr::null_mut();
-            }
+        simple(c, rule, |inst: &mut Instance<M>| {
+            // SAFETY: `state` is NULL or valid for reads and writes (caller contract).
+            let Some(slot) = state.as_mut() else {
+                return Ok(());
+            };
+            inst.free_fmu_state(*slot)?;
+            *slot = std::ptr::null_mut();
             Ok(())
         })
     }
@@ -255,7 +261,7 @@ pub unsafe fn serialized_size<M: Model>(c: *mut c_void, rule: &Rule, state: *mut
     // SAFETY: forwarded contract.
     unsafe {
         simple(c, rule, |inst: &mut Instance<M>| {
-            let snap = snapshot_ref(state)?;
+            let snap = snapshot_ref(inst, state)?;
             *out_one(size, "size")? = inst.serialize(snap).len();
             Ok(())
         })
@@ -278,7 +284,7 @@ pub unsafe fn serialize<M: Model, B: Copy>(
     // SAFETY: forwarded contract; `buffer` is valid for `size` bytes.
     unsafe {
         call(c, Entry { rule, args }, |inst: &mut Instance<M>| {
-            let bytes = inst.serialize(snapshot_ref(state)?);
+            let bytes = inst.serialize(snapshot_ref(inst, state)?);
             if buffer.is_null() {
                 return Err(error("serializedState is NULL"));
             }
@@ -324,7 +330,7 @@ pub unsafe fn deserialize<M: Model, B: Copy>(
             let snap = inst.deserialize(&bytes).map_err(|e| error(e.to_string()))?;
             // The FMUstate argument is output-only here (unlike in get-FMU-state): whatever it
             // holds may be uninitialised, so it is never read, and a fresh state is returned.
-            *slot = Box::into_raw(Box::new(snap)).cast();
+            *slot = inst.new_fmu_state(snap);
             Ok(())
         })
     }

@@ -90,7 +90,8 @@ pub unsafe fn set_debug_logging<M: Model>(
     st(unsafe { common::set_debug_logging::<M>(c, &rules::SET_DEBUG_LOGGING, bool2(logging_on), n, categories) })
 }
 
-/// `fmi2SetupExperiment`: takes the start time; tolerance and stop time are not used.
+/// `fmi2SetupExperiment`: takes the start time and, if defined, the stop time (doStep past it
+/// is an Error); the tolerance is not used.
 ///
 /// # Safety
 /// See the module documentation.
@@ -110,7 +111,7 @@ pub unsafe fn setup_experiment<M: Model>(
     // SAFETY: forwarded contract.
     st(unsafe {
         call(c, Entry { rule, args }, |inst: &mut Instance<M>| {
-            inst.set_start_time(start_time)
+            inst.set_experiment(start_time, bool2(stop_time_defined).then_some(stop_time))
         })
     })
 }

@@ -37,12 +37,12 @@ pub unsafe fn instantiate_model_exchange<M: Model>(
     _token: fmi3String,
     _resource_path: fmi3String,
     _visible: fmi3Boolean,
-    _logging_on: fmi3Boolean,
+    logging_on: fmi3Boolean,
     environment: fmi3InstanceEnvironment,
     log_message: fmi3LogMessageCallback,
 ) -> fmi3Instance {
     // SAFETY: forwarded contract.
-    unsafe { refuse(instance_name, environment, log_message, "ModelExchange") }
+    unsafe { refuse(instance_name, logging_on, environment, log_message, "ModelExchange") }
 }
 
 /// `fmi3InstantiateScheduledExecution`: not supported, NULL (logged if a logger is given).
@@ -55,7 +55,7 @@ pub unsafe fn instantiate_scheduled_execution<M: Model>(
     _token: fmi3String,
     _resource_path: fmi3String,
     _visible: fmi3Boolean,
-    _logging_on: fmi3Boolean,
+    logging_on: fmi3Boolean,
     environment: fmi3InstanceEnvironment,
     log_message: fmi3LogMessageCallback,
     _clock_update: fmi3ClockUpdateCallback,
@@ -63,15 +63,24 @@ pub unsafe fn instantiate_scheduled_execution<M: Model>(
     _unlock: fmi3UnlockPreemptionCallback,
 ) -> fmi3Instance {
     // SAFETY: forwarded contract.
-    unsafe { refuse(instance_name, environment, log_message, "ScheduledExecution") }
+    unsafe {
+        refuse(
+            instance_name,
+            logging_on,
+            environment,
+            log_message,
+            "ScheduledExecution",
+        )
+    }
 }
 
-/// Logs that an interface type is not implemented.
+/// Logs (if `logging_on`) that an interface type is not implemented.
 ///
 /// # Safety
 /// `instance_name` is NULL or NUL-terminated.
 unsafe fn refuse(
     instance_name: fmi3String,
+    logging_on: bool,
     environment: fmi3InstanceEnvironment,
     log_message: fmi3LogMessageCallback,
     kind: &str,
@@ -80,16 +89,20 @@ unsafe fn refuse(
         // SAFETY: NULL or NUL-terminated by contract.
         let name = unsafe { c_str(instance_name) }.map(|n| n.to_string_lossy().into_owned());
         if let Some(f) = log_message {
-            Sink::new(Logger::Fmi3(f, environment), name.as_deref().unwrap_or("?")).log_error(&format!(
-                "fmi3Instantiate{kind}: not supported: this FMU implements CoSimulation only"
-            ));
+            Sink::new(Logger::Fmi3(f, environment), name.as_deref().unwrap_or("?")).log_error_if(
+                logging_on,
+                &format!("fmi3Instantiate{kind}: not supported: this FMU implements CoSimulation only"),
+            );
         }
     }));
     std::ptr::null_mut()
 }
 
 /// `fmi3InstantiateCoSimulation`. `eventModeUsed` must be false (`hasEventMode="false"`);
-/// early return is never used; a NULL logMessage means no logging.
+/// early return is never used; a NULL logMessage means no logging. The
+/// requiredIntermediateVariables must be value references of the model (the FMU never calls
+/// intermediateUpdate, `providesIntermediateUpdate="false"`, so they are only checked); NULL
+/// with a count above 0, or an unknown value reference, refuses the instantiation.
 ///
 /// # Safety
 /// See the module documentation.
@@ -102,8 +115,8 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     logging_on: fmi3Boolean,
     event_mode_used: fmi3Boolean,
     _early_return_allowed: fmi3Boolean,
-    _required_intermediate: *const fmi3ValueReference,
-    _n_required_intermediate: usize,
+    required_intermediate: *const fmi3ValueReference,
+    n_required_intermediate: usize,
     environment: fmi3InstanceEnvironment,
     log_message: fmi3LogMessageCallback,
     _intermediate_update: fmi3IntermediateUpdateCallback,
@@ -116,7 +129,15 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
         let precondition = if event_mode_used {
             Err("eventModeUsed=true, but the FMU has no event mode (hasEventMode=\"false\")".into())
         } else {
-            Ok(())
+            // SAFETY: NULL or valid for `n_required_intermediate` reads (FMI contract).
+            unsafe { common::input(required_intermediate, n_required_intermediate, "requiredIntermediateVariables") }
+                .map_err(|_| {
+                    format!("requiredIntermediateVariables is NULL, but nRequiredIntermediateVariables = {n_required_intermediate}")
+                })
+                .and_then(|vrs| match vrs.iter().find(|&&vr| M::VARIABLES.iter().all(|v| v.vr != vr)) {
+                    Some(vr) => Err(format!("requiredIntermediateVariables: unknown value reference {vr}")),
+                    None => Ok(()),
+                })
         };
         // SAFETY: the strings are NULL or NUL-terminated (FMI contract).
         let (name, token) = unsafe { (c_str(instance_name), c_str(token)) };
@@ -154,7 +175,8 @@ pub unsafe fn set_debug_logging<M: Model>(
     st(unsafe { common::set_debug_logging::<M>(instance, &rules::SET_DEBUG_LOGGING, logging_on, n, categories) })
 }
 
-/// `fmi3EnterInitializationMode`: takes the start time; tolerance and stop time unused.
+/// `fmi3EnterInitializationMode`: takes the start time and, if defined, the stop time (doStep
+/// past it is an Error); the tolerance is not used.
 ///
 /// # Safety
 /// See the module documentation.
@@ -174,7 +196,7 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     // SAFETY: forwarded contract.
     st(unsafe {
         call(instance, Entry { rule, args }, |inst: &mut Instance<M>| {
-            inst.set_start_time(start_time)?;
+            inst.set_experiment(start_time, stop_time_defined.then_some(stop_time))?;
             inst.enter(State::InitializationMode);
             Ok(())
         })
@@ -370,9 +392,10 @@ pub unsafe fn set_binary<M: Model>(
     st(unsafe { common::no_such_type::<M>(instance, &rules::SET_BINARY, vr, nvr, "Binary") })
 }
 
-const NO_DEPENDENCIES: &str = "the model description declares no dependencies";
+const NO_DEPENDENCIES: &str =
+    "providesPerElementDependencies=\"false\": the dependencies are those of the model description";
 
-/// `fmi3GetNumberOfVariableDependencies`: dependency information is not provided.
+/// `fmi3GetNumberOfVariableDependencies`: not provided (the model description has the dependencies).
 ///
 /// # Safety
 /// See the module documentation.
@@ -385,7 +408,7 @@ pub unsafe fn get_number_of_variable_dependencies<M: Model>(
     st(unsafe { common::unsupported::<M>(instance, &rules::GET_NUMBER_OF_VARIABLE_DEPENDENCIES, NO_DEPENDENCIES) })
 }
 
-/// `fmi3GetVariableDependencies`: dependency information is not provided.
+/// `fmi3GetVariableDependencies`: not provided (the model description has the dependencies).
 ///
 /// # Safety
 /// See the module documentation.

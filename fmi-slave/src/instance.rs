@@ -14,8 +14,12 @@ use crate::sys::{fmi2, fmi3};
 use crate::token::fnv1a_128;
 use crate::xml::{instantiation_token, FmiVersion};
 
-/// Log categories (name, description), in bit order. Non-OK statuses are always logged when
-/// a logger exists; `logEvents` and `logCalls` only when enabled.
+/// Log categories (name, description), in bit order. Every message, the Discard/Error
+/// messages included, is emitted only when its category is enabled: all are by
+/// `loggingOn = true` at instantiation, none by `loggingOn = false` (FMI 3.0 2.3.1: "If
+/// `loggingOn = fmi3False`, then any logging is disabled and the logMessage callback function
+/// must not be called by the FMU"; FMI 2.0 2.1.5: "`logger` should only be called for log
+/// categories that were enabled"); `fmi*SetDebugLogging` switches them.
 pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     ("logEvents", "State transitions of the FMI state machine"),
     ("logStatusDiscard", "Calls that returned Discard"),
@@ -26,7 +30,7 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
 const EVENTS: usize = 0;
 const DISCARD: usize = 1;
 const ERROR: usize = 2;
-const FATAL: usize = 3;
+// bit 3, logStatusFatal: declared for hosts that name it; the FMU never returns Fatal
 const CALLS: usize = 4;
 const ALL_CATEGORIES: u8 = (1 << LOG_CATEGORIES.len()) - 1;
 
@@ -66,7 +70,9 @@ pub fn error(msg: impl Into<String>) -> Failure {
 pub enum Logger {
     /// No callback (FMI 3.0 allows a NULL logMessage).
     None,
-    /// The FMI 2.0 variadic logger, always called with format `"%s"`.
+    /// The FMI 2.0 variadic logger. The message text is passed as the format itself, with every
+    /// `%` doubled and no variadic argument: a printf-style logger prints the text verbatim,
+    /// and a logger that is not variadic (fmpy's ctypes callback) still receives the text.
     Fmi2(
         unsafe extern "C" fn(
             fmi2::fmi2ComponentEnvironment,
@@ -104,31 +110,38 @@ impl Sink {
         }
     }
 
-    /// Logs `msg` with status Error under `logStatusError`.
-    pub fn log_error(&self, msg: &str) {
-        self.emit(Status::Error, ERROR, msg);
+    /// Logs `msg` with status Error under `logStatusError`, if `logging_on` (the instantiate
+    /// functions' `loggingOn`: there are no categories yet).
+    pub fn log_error_if(&self, logging_on: bool, msg: &str) {
+        if logging_on {
+            self.emit(Status::Error, ERROR, msg);
+        }
     }
 
     fn emit(&self, status: Status, category: usize, msg: &str) {
         let category = c_string(LOG_CATEGORIES[category].0);
-        let msg = c_string(msg);
         match self.logger {
             Logger::None => {}
-            // SAFETY: the importer passed this callback and environment for exactly this
-            // use; all strings are NUL-terminated and outlive the call; the format is the
-            // literal "%s" with one matching `char*` argument, so no user text is a format.
-            Logger::Fmi2(f, env) => unsafe {
-                f(
-                    env,
-                    self.name.as_ptr(),
-                    status as fmi2::fmi2Status,
-                    category.as_ptr(),
-                    c"%s".as_ptr(),
-                    msg.as_ptr(),
-                )
-            },
-            // SAFETY: as above; the FMI 3.0 callback is not variadic.
-            Logger::Fmi3(f, env) => unsafe { f(env, status as fmi3::fmi3Status, category.as_ptr(), msg.as_ptr()) },
+            Logger::Fmi2(f, env) => {
+                let format = c_string(&msg.replace('%', "%%"));
+                // SAFETY: the importer passed this callback and environment for exactly this
+                // use; all strings are NUL-terminated and outlive the call; the format holds
+                // no conversion (every `%` is doubled), so no variadic argument is read.
+                unsafe {
+                    f(
+                        env,
+                        self.name.as_ptr(),
+                        status as fmi2::fmi2Status,
+                        category.as_ptr(),
+                        format.as_ptr(),
+                    )
+                }
+            }
+            Logger::Fmi3(f, env) => {
+                let msg = c_string(msg);
+                // SAFETY: as above; the FMI 3.0 callback is not variadic and takes the text.
+                unsafe { f(env, status as fmi3::fmi3Status, category.as_ptr(), msg.as_ptr()) }
+            }
         }
     }
 }
@@ -141,16 +154,45 @@ pub struct Snapshot<M> {
     model: M,
 }
 
-/// One FMU instance.
+/// The tag in the first word of a live instance of model `M`: an FNV-1a hash of the model
+/// identifier, so that an instance of another model of this layer (loaded in the same
+/// process) is told apart too. Never equal to [`FREED_TAG`].
+struct Tag<M>(std::marker::PhantomData<M>);
+
+impl<M: Model> Tag<M> {
+    const LIVE: u64 = {
+        let id = M::INFO.model_identifier.as_bytes();
+        let mut h: u64 = 0xcbf29ce484222325;
+        let mut i = 0;
+        while i < id.len() {
+            h = (h ^ id[i] as u64).wrapping_mul(0x100000001b3);
+            i += 1;
+        }
+        // never 0 and never the freed tag
+        (h | 1) & !2
+    };
+}
+
+/// Written over the tag by freeInstance, before the memory is released.
+const FREED_TAG: u64 = u64::from_le_bytes(*b"FREEDFMI") | 2;
+
+/// One FMU instance. `#[repr(C)]` so that `tag` is the first word: the entry points read it
+/// through the raw pointer before they form any reference (see [`instance_mut`]).
+#[repr(C)]
 pub struct Instance<M: Model> {
+    tag: u64,
     version: FmiVersion,
     sink: Sink,
-    logging_on: bool,
     categories: u8,
     state: State,
     time: f64,
+    stop_time: Option<f64>,
     model: M,
     state_tag: u128,
+    /// The FMU states this instance handed out and that are not freed yet (boxed
+    /// [`Snapshot`]s); freeInstance frees them, and only these pointers are ever
+    /// dereferenced by the FMU-state functions.
+    states: Vec<*mut Snapshot<M>>,
 }
 
 const STATE_MAGIC: &[u8; 8] = b"FMISLAVE";
@@ -317,23 +359,40 @@ impl Access for Fmi3Boolean {
     }
 }
 
-fn check_value(var: &Variable, value: Value) -> Result<(), String> {
+/// Checks a value before it is stored. A non-finite number, or an enumeration value that is no
+/// item, is an illegal argument: Error. A violation of a declared `min`/`max` is Discard
+/// (nothing is stored, the instance stays as it was): FMI 3.0 2.2.4 names "handling of
+/// min/max violation" as the example for fmi3Discard, and FMI 2.0 2.2.7 says "On a fixed or
+/// tunable parameter fmi2Status = fmi2Discard is returned" and for an input "the FMU
+/// decides"; we answer Discard for both.
+fn check_value(var: &Variable, value: Value) -> Outcome {
     let x = match value {
         Value::Float64(x) => x,
         Value::Int32(i) | Value::Enumeration(i) => f64::from(i),
         Value::Boolean(_) => return Ok(()),
     };
-    let id = format!("variable {} (vr {})", var.name, var.vr);
+    let id = || format!("variable {} (vr {})", var.name, var.vr);
     if !x.is_finite() {
-        return Err(format!("{id}: value {x} is not finite"));
+        return Err(error(format!("{}: value {x} is not finite", id())));
+    }
+    if let VarType::Enumeration(e) = var.ty {
+        if x < 1.0 || x > e.items.len() as f64 {
+            return Err(error(format!(
+                "{}: value {x} is not an item of the enumeration {} (1..={})",
+                id(),
+                e.name,
+                e.items.len()
+            )));
+        }
     }
     let (min, max) = var.bounds();
     if min.is_some_and(|lo| x < lo) || max.is_some_and(|hi| x > hi) {
-        return Err(format!(
-            "{id}: value {x} is outside the range [{}, {}]",
+        return Err(Failure::Discard(format!(
+            "{}: value {x} is outside the range [{}, {}]",
+            id(),
             min.unwrap_or(f64::NEG_INFINITY),
             max.unwrap_or(f64::INFINITY)
-        ));
+        )));
     }
     Ok(())
 }
@@ -355,7 +414,7 @@ impl<M: Model> Instance<M> {
         };
         let name = name.map(CStr::to_string_lossy).unwrap_or_default();
         if name.trim().is_empty() {
-            sink.log_error(&format!("{prefix}: missing or empty instance name"));
+            sink.log_error_if(logging_on, &format!("{prefix}: missing or empty instance name"));
             return None;
         }
         let sink = Sink {
@@ -363,7 +422,7 @@ impl<M: Model> Instance<M> {
             ..sink
         };
         let fail = |msg: String| {
-            sink.log_error(&format!("{prefix}: {msg}"));
+            sink.log_error_if(logging_on, &format!("{prefix}: {msg}"));
             None
         };
         if let Err(msg) = precondition {
@@ -384,19 +443,31 @@ impl<M: Model> Instance<M> {
             ));
         }
         Some(Box::new(Instance {
+            tag: Tag::<M>::LIVE,
             version,
             sink,
-            logging_on,
             categories: if logging_on { ALL_CATEGORIES } else { 0 },
             state: State::Instantiated,
             time: M::INFO.default_experiment.start_time,
+            stop_time: None,
             model: M::default(),
             state_tag: fnv1a_128(instantiation_token::<M>(FmiVersion::V3).as_bytes()),
+            states: Vec::new(),
         }))
     }
 
     fn enabled(&self, category: usize) -> bool {
-        self.logging_on && self.categories & (1 << category) != 0
+        self.categories & (1 << category) != 0
+    }
+
+    /// The state a call that returns Error leaves the instance in: FMI 2.0's Error state;
+    /// in FMI 3.0 Terminated (FMI 3.0 2.3.1: "If any function called in super state FMU
+    /// State Settable returns fmi3Error, the FMU enters state Terminated").
+    fn error_state(&self) -> State {
+        match self.version {
+            FmiVersion::V2 => State::Error,
+            FmiVersion::V3 => State::Terminated,
+        }
     }
 
     fn log_if(&self, category: usize, msg: impl FnOnce() -> String) {
@@ -423,17 +494,33 @@ impl<M: Model> Instance<M> {
         self.time
     }
 
-    /// Sets the time (setupExperiment / enterInitializationMode start time).
-    pub fn set_start_time(&mut self, t: f64) -> Outcome {
-        if !t.is_finite() {
-            return Err(error(format!("startTime {t} is not finite")));
+    /// The experiment (setupExperiment / enterInitializationMode): the start time, and the
+    /// stop time if the host defined one (FMI 2.0 2.1.6, FMI 3.0 2.3.2: past it "the FMU has
+    /// to return" Error, see [`Instance::do_step`]).
+    pub fn set_experiment(&mut self, start: f64, stop: Option<f64>) -> Outcome {
+        if !start.is_finite() {
+            return Err(error(format!("startTime {start} is not finite")));
         }
-        self.time = t;
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return Err(error(format!(
+                    "stopTime {stop} must be finite and not before startTime {start}"
+                )));
+            }
+        }
+        self.time = start;
+        self.stop_time = stop;
         Ok(())
     }
 
-    /// fmi*SetDebugLogging: off disables all logging but errors; on with no categories
-    /// enables all, on with categories enables exactly those. Unknown names are an error.
+    /// fmi*SetDebugLogging. Unknown names are an error (and change nothing). With
+    /// `nCategories = 0` `on` applies to every category, in both versions. With categories:
+    /// - FMI 3.0 switches only the named ones (2.3.1: "debug logging is enabled for the log
+    ///   categories specified in categories ... disabled for the log categories specified"),
+    ///   as the Reference FMUs do;
+    /// - FMI 2.0 enables exactly the named ones when on ("If loggingOn=fmi2True and
+    ///   nCategories > 0, then only debug messages according to the categories argument shall
+    ///   be output"), and off disables all ("otherwise it is switched off").
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&CStr]) -> Outcome {
         let mut bits = 0u8;
         for c in categories {
@@ -444,17 +531,23 @@ impl<M: Model> Instance<M> {
                 .ok_or_else(|| error(format!("unknown log category \"{name}\"")))?;
             bits |= 1 << i;
         }
-        self.logging_on = on;
-        if on {
-            self.categories = if categories.is_empty() { ALL_CATEGORIES } else { bits };
+        if categories.is_empty() {
+            bits = ALL_CATEGORIES;
         }
+        self.categories = match (self.version, on) {
+            (FmiVersion::V3, true) => self.categories | bits,
+            (FmiVersion::V3, false) => self.categories & !bits,
+            (FmiVersion::V2, true) => bits,
+            (FmiVersion::V2, false) => 0,
+        };
         Ok(())
     }
 
-    /// Reset: start values, Instantiated.
+    /// Reset: start values, Instantiated, no stop time.
     pub fn reset(&mut self) {
         self.model = M::default();
         self.time = M::INFO.default_experiment.start_time;
+        self.stop_time = None;
         self.enter(State::Instantiated);
     }
 
@@ -516,7 +609,7 @@ impl<M: Model> Instance<M> {
             }
             crate::state::may_set(var, self.state).map_err(error)?;
             let value = A::from_c(c, var.ty).map_err(|m| error(format!("variable {} (vr {vr}): {m}", var.name)))?;
-            check_value(var, value).map_err(error)?;
+            check_value(var, value)?;
             staged.push((vr, value));
         }
         for (vr, value) in staged {
@@ -539,6 +632,14 @@ impl<M: Model> Instance<M> {
                 self.time
             )));
         }
+        if let Some(stop) = self.stop_time {
+            if t + h > stop + time_tolerance(stop, h) {
+                return Err(error(format!(
+                    "the step from {t} to {} would end after stopTime {stop} (stopTimeDefined)",
+                    t + h
+                )));
+            }
+        }
         self.model.do_step(t, h).map_err(error)?;
         self.time = t + h;
         Ok(())
@@ -551,6 +652,44 @@ impl<M: Model> Instance<M> {
             time: self.time,
             model: self.model.clone(),
         }
+    }
+
+    /// Boxes `snap` as a new FMU state owned by this instance (freed by freeFMUState or at
+    /// the latest by freeInstance).
+    pub fn new_fmu_state(&mut self, snap: Snapshot<M>) -> *mut c_void {
+        let p = Box::into_raw(Box::new(snap));
+        self.states.push(p);
+        p.cast()
+    }
+
+    /// `p` as one of this instance's live FMU states. Only pointers found in the list are
+    /// ever dereferenced, so a state freed before, a state of another instance, or garbage is
+    /// refused without being touched.
+    pub fn checked_fmu_state(&self, p: *mut c_void) -> Outcome<*mut Snapshot<M>> {
+        if p.is_null() {
+            return Err(error("FMUstate is NULL"));
+        }
+        let p = p.cast::<Snapshot<M>>();
+        if self.states.contains(&p) {
+            Ok(p)
+        } else {
+            Err(error(format!(
+                "FMUstate {p:?} was not created by this instance, or was already freed"
+            )))
+        }
+    }
+
+    /// Frees one of this instance's FMU states (NULL is ignored).
+    pub fn free_fmu_state(&mut self, p: *mut c_void) -> Outcome {
+        if p.is_null() {
+            return Ok(());
+        }
+        let p = self.checked_fmu_state(p)?;
+        self.states.retain(|&q| q != p);
+        // SAFETY: `p` was in `states`, so it came from `Box::into_raw` in `new_fmu_state` and
+        // is not freed; it is out of the list now, so it is freed exactly once.
+        drop(unsafe { Box::from_raw(p) });
+        Ok(())
     }
 
     /// Restores a snapshot (also the way out of the Error state).
@@ -623,23 +762,63 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic payload".into())
 }
 
-/// The dispatcher: checks the instance pointer, the API, the state machine, runs `body`
-/// inside `catch_unwind`, logs failures and moves to Error/Fatal.
+/// The instance behind `ptr`, if `ptr` looks like a live instance of model `M`: not NULL,
+/// aligned, and its first word is `M`'s live tag. Nothing else is read before the tag
+/// matched, so a foreign pointer (another model, a different kind of object, a stale FMU
+/// state passed as an instance) is refused without touching anything but its first word.
+///
+/// Limits, unavoidable for a C library: reading the first word of a pointer that is not ours
+/// at all, or of an instance already freed, is itself undefined behaviour (valgrind reports
+/// it as an invalid read; the tag only turns a likely corruption into an Error answer). After
+/// freeInstance the tag is overwritten before the memory is released, so a use after free is
+/// caught as long as the allocator has not handed the memory to a new instance; if it has, the
+/// pointer *is* that new instance. A process-wide registry of live instances would close
+/// that gap only for the first case and costs a global lock on every call, so the layer keeps
+/// no global state and uses the tag.
 ///
 /// # Safety
-/// `ptr` is NULL or an instance created by this library's instantiate function for the same
-/// model type `M`, not freed, and not used concurrently by another thread.
+/// `ptr` is NULL or points to at least one readable, aligned `u64` (true for every pointer the
+/// host got from our instantiate functions and has not freed).
+unsafe fn instance_mut<'a, M: Model>(ptr: *mut c_void) -> Option<&'a mut Instance<M>> {
+    if ptr.is_null() || !ptr.cast::<Instance<M>>().is_aligned() {
+        return None;
+    }
+    // SAFETY: non-NULL and aligned; readable by the caller's contract. `tag` is the first
+    // field of the `#[repr(C)]` struct, so this reads exactly the tag of a real instance.
+    let tag = unsafe { ptr.cast::<u64>().read_volatile() };
+    if tag != Tag::<M>::LIVE {
+        return None;
+    }
+    // SAFETY: the tag says this is a live `Instance<M>` created by `Box::into_raw` in
+    // [`instantiate_guarded`]; the host uses it from one thread at a time (FMI rule), so no
+    // other reference to it is alive during this call.
+    Some(unsafe { &mut *ptr.cast::<Instance<M>>() })
+}
+
+/// The dispatcher: checks the instance pointer (see [`instance_mut`]), the API, the state
+/// machine, runs `body` inside `catch_unwind`, logs failures and moves to the error state.
+/// A pointer that is not a live instance of `M` gives Error with nothing logged (there is no
+/// trustworthy logger to report through).
+///
+/// A panic in the body is caught and answered with Error (logged under `logStatusError`),
+/// not Fatal: it is confined to this instance (its model value is replaced by reset or
+/// set-FMU-state, the only ways on from the error state), while Fatal would forbid the host
+/// every further call to every instance (FMI 3.0 2.2.4: "The importer must not call any
+/// other function for any instance of the FMU").
+///
+/// # Safety
+/// `ptr` is NULL, an instance created by this library's instantiate function for the same
+/// model type `M`, not freed, and not used concurrently by another thread — or, as a
+/// misuse the tag catches, some other pointer to at least one readable `u64`.
 pub unsafe fn call<M: Model>(
     ptr: *mut c_void,
     entry: Entry<'_>,
     body: impl FnOnce(&mut Instance<M>) -> Outcome,
 ) -> Status {
-    if ptr.is_null() {
+    // SAFETY: forwarded contract.
+    let Some(inst) = (unsafe { instance_mut::<M>(ptr) }) else {
         return Status::Error;
-    }
-    // SAFETY: by this function's contract `ptr` came from `Box::into_raw` of an
-    // `Instance<M>` and no other reference to it is alive during this call.
-    let inst = unsafe { &mut *ptr.cast::<Instance<M>>() };
+    };
     let rule = entry.rule;
     let result = catch_unwind(AssertUnwindSafe(|| {
         inst.log_if(CALLS, || format!("{}({})", rule.name, entry.args));
@@ -654,45 +833,57 @@ pub unsafe fn call<M: Model>(
         }
         body(inst)
     }));
-    match result {
-        Ok(Ok(())) => Status::Ok,
-        Ok(Err(Failure::Discard(msg))) => {
-            inst.sink
-                .emit(Status::Discard, DISCARD, &format!("{}: {msg}", rule.name));
-            Status::Discard
-        }
-        Ok(Err(Failure::Error(msg))) => {
-            if inst.state != State::Fatal {
-                inst.enter(State::Error);
-            }
-            inst.sink.emit(Status::Error, ERROR, &format!("{}: {msg}", rule.name));
-            Status::Error
-        }
-        Err(payload) => {
-            inst.state = State::Fatal;
-            let msg = panic_message(payload.as_ref());
-            // The logger itself must not unwind into the host either.
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.sink
-                    .emit(Status::Fatal, FATAL, &format!("{}: panic: {msg}", rule.name))
-            }));
-            Status::Fatal
-        }
+    let (status, category, msg) = match result {
+        Ok(Ok(())) => return Status::Ok,
+        Ok(Err(Failure::Discard(msg))) => (Status::Discard, DISCARD, msg),
+        Ok(Err(Failure::Error(msg))) => (Status::Error, ERROR, msg),
+        Err(payload) => (
+            Status::Error,
+            ERROR,
+            format!("panic: {}", panic_message(payload.as_ref())),
+        ),
+    };
+    if status == Status::Error && inst.state != State::Fatal {
+        let to = inst.error_state();
+        inst.enter(to);
     }
+    if inst.enabled(category) {
+        // The logger itself must not unwind into the host either.
+        let _ = catch_unwind(AssertUnwindSafe(|| {
+            inst.sink.emit(status, category, &format!("{}: {msg}", rule.name))
+        }));
+    }
+    status
 }
 
-/// freeInstance: drops the instance (NULL is ignored). A panic while dropping is swallowed.
+/// freeInstance: frees the FMU states the instance still holds, clears the tag and drops the
+/// instance. NULL, and a pointer that is not a live instance of `M` (see [`instance_mut`]),
+/// are ignored. A panic while dropping is swallowed.
 ///
 /// # Safety
 /// As for [`call`]; `ptr` must not be used afterwards.
 pub unsafe fn free<M: Model>(ptr: *mut c_void) {
-    if ptr.is_null() {
+    // SAFETY: forwarded contract.
+    let Some(inst) = (unsafe { instance_mut::<M>(ptr) }) else {
         return;
-    }
-    // SAFETY: by contract `ptr` came from `Box::into_raw` of an `Instance<M>` and is
-    // relinquished by the caller now.
+    };
+    inst.tag = FREED_TAG;
+    // SAFETY: the tag said `ptr` came from `Box::into_raw` of an `Instance<M>`, and the caller
+    // relinquishes it now; `inst` is not used after this.
     let inst = unsafe { Box::from_raw(ptr.cast::<Instance<M>>()) };
     let _ = catch_unwind(AssertUnwindSafe(move || drop(inst)));
+}
+
+impl<M: Model> Drop for Instance<M> {
+    /// Frees the FMU states still held: freeInstance "frees all the allocated memory ...
+    /// that have been allocated by the functions of the FMU interface" (FMI 2.0 2.1.5).
+    fn drop(&mut self) {
+        for p in self.states.drain(..) {
+            // SAFETY: every pointer in `states` came from `Box::into_raw` in
+            // [`Instance::new_fmu_state`] and was removed from the list when freed.
+            drop(unsafe { Box::from_raw(p) });
+        }
+    }
 }
 
 /// Runs an instantiate body under `catch_unwind`; a panic gives NULL.

@@ -190,6 +190,11 @@ pub struct Variable {
     pub max: Option<f64>,
     /// Description.
     pub description: &'static str,
+    /// Outputs only: the inputs (value references) the output depends on directly, i.e.
+    /// within the same communication point (direct feedthrough). Empty by default: the
+    /// output is computed in doStep and depends on no input directly; the model
+    /// descriptions then say `dependencies=""`.
+    pub dependencies: &'static [u32],
 }
 
 impl Variable {
@@ -206,6 +211,7 @@ impl Variable {
             min: None,
             max: None,
             description: "",
+            dependencies: &[],
         }
     }
 
@@ -272,6 +278,13 @@ impl Variable {
     /// Sets the description.
     pub const fn description(mut self, description: &'static str) -> Self {
         self.description = description;
+        self
+    }
+
+    /// Declares direct feedthrough of an output: the inputs `vrs` whose current value the
+    /// output depends on (it is recomputed when they are set, not only in doStep).
+    pub const fn depends_on(mut self, vrs: &'static [u32]) -> Self {
+        self.dependencies = vrs;
         self
     }
 
@@ -345,7 +358,10 @@ pub trait Model: Clone + Default + Send + 'static {
     /// the layer keeps). Must return the variant matching the variable's type.
     fn get(&self, vr: u32) -> Value;
 
-    /// Stores `value` (already checked) into variable `vr`: only parameters and inputs.
+    /// Stores `value` (already checked) into variable `vr`: parameters, inputs, and before
+    /// the end of initialization any non-constant variable with `initial = exact` or
+    /// `approx` (the standards let the host set those in Instantiated, and those with
+    /// `exact` in initialization mode too).
     fn set(&mut self, vr: u32, value: Value);
 
     /// Called by exitInitializationMode: validate parameters, compute calculated parameters
@@ -451,6 +467,17 @@ pub fn check_table<M: Model>() -> Result<(), String> {
                         problems.push(format!("two different enumeration types named {}", e.name));
                     }
                 }
+            }
+        }
+        if !v.dependencies.is_empty() && v.causality != Causality::Output {
+            problems.push(format!("{id}: only outputs declare dependencies"));
+        }
+        for (j, &d) in v.dependencies.iter().enumerate() {
+            if v.dependencies[..j].contains(&d) {
+                problems.push(format!("{id}: dependency on vr {d} listed twice"));
+            }
+            if !vars.iter().any(|w| w.vr == d && w.causality == Causality::Input) {
+                problems.push(format!("{id}: dependency vr {d} is not an input of the model"));
             }
         }
         if v.causality == Causality::Independent {

@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crate::model::{Causality, Variability, Variable};
+use crate::model::{Causality, Initial, Variability, Variable};
 use crate::xml::FmiVersion;
 
 /// The state of an instance.
@@ -48,6 +48,7 @@ impl State {
             State::InitializationMode,
             State::StepMode,
             State::Terminated,
+            State::Error,
         ]
         .into_iter()
         .find(|s| *s as u8 == bits)
@@ -97,8 +98,12 @@ pub const GETTABLE: StateSet = set(&[INI, STP, TRM, ERR]);
 pub const GETTABLE3: StateSet = set(&[INS, INI, STP, TRM, ERR]);
 /// Where some variable can be set (the variable's own rule is [`may_set`]).
 pub const SETTABLE: StateSet = set(&[INS, INI, STP]);
-/// Where the FMU state can be saved.
+/// Where the FMU state can be saved in FMI 3.0 (after an Error the instance is in
+/// Terminated, where it can be saved too).
 pub const SAVABLE: StateSet = set(&[INS, INI, STP, TRM]);
+/// Where the FMU state can be saved in FMI 2.0: also in Error (the state table's condition
+/// 7, "always, but retrieved values are usable for debugging only").
+pub const SAVABLE2: StateSet = set(&[INS, INI, STP, TRM, ERR]);
 
 /// Which states a function may be called in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,22 +120,39 @@ const fn rule(name: &'static str, version: FmiVersion, allowed: StateSet) -> Rul
     Rule { name, version, allowed }
 }
 
-/// Whether `var` may be set in state `state`; `Err` is the reason, ready for the log.
+/// Whether `var` may be set in state `state`; `Err` is the reason, ready for the log. The
+/// standards' conditions (FMI 2.0 co-simulation state table conditions 1, 3, 6; FMI 3.0
+/// 2.3.2-2.3.4 alike), with inputs also settable in Instantiated (their start values):
+/// - Instantiated: variability != constant with initial = exact or approx, or an input;
+/// - InitializationMode: variability != constant with initial = exact, or an input;
+/// - StepMode: an input, or a tunable parameter.
 pub fn may_set(var: &Variable, state: State) -> Result<(), String> {
-    let id = format!("variable {} (vr {}) cannot be set", var.name, var.vr);
-    let allowed = match (var.causality, var.variability) {
-        (Causality::Parameter, Variability::Fixed) => set(&[INS, INI]),
-        (Causality::Parameter, Variability::Tunable) | (Causality::Input, _) => SETTABLE,
-        (c, _) => return Err(format!("{id}: causality {}", c.name())),
-    };
-    if allowed.contains(state) {
-        Ok(())
+    let input = var.causality == Causality::Input;
+    let initial = if var.variability == Variability::Constant {
+        None
     } else {
+        var.effective_initial()
+    };
+    let ok = match state {
+        State::Instantiated => input || matches!(initial, Some(Initial::Exact | Initial::Approx)),
+        State::InitializationMode => input || initial == Some(Initial::Exact),
+        State::StepMode => input || (var.causality == Causality::Parameter && var.variability == Variability::Tunable),
+        _ => false,
+    };
+    if ok {
+        return Ok(());
+    }
+    let id = format!("variable {} (vr {}) cannot be set", var.name, var.vr);
+    let settable_somewhere = input || matches!(initial, Some(Initial::Exact | Initial::Approx));
+    if settable_somewhere {
         Err(format!(
-            "{id} in state {state}: causality {}, variability {}",
+            "{id} in state {state}: causality {}, variability {}{}",
             var.causality.name(),
-            var.variability.name()
+            var.variability.name(),
+            initial.map(|i| format!(", initial {}", i.name())).unwrap_or_default()
         ))
+    } else {
+        Err(format!("{id}: causality {}", var.causality.name()))
     }
 }
 
@@ -164,7 +186,7 @@ pub mod fmi2 {
         SET_INTEGER = "fmi2SetInteger": SETTABLE;
         SET_BOOLEAN = "fmi2SetBoolean": SETTABLE;
         SET_STRING = "fmi2SetString": SETTABLE;
-        GET_FMU_STATE = "fmi2GetFMUstate": SAVABLE;
+        GET_FMU_STATE = "fmi2GetFMUstate": SAVABLE2;
         SET_FMU_STATE = "fmi2SetFMUstate": ALIVE;
         FREE_FMU_STATE = "fmi2FreeFMUstate": ALIVE;
         SERIALIZED_FMU_STATE_SIZE = "fmi2SerializedFMUstateSize": ALIVE;
@@ -313,7 +335,8 @@ mod tests {
                     "{}",
                     r.name
                 );
-                assert!(!n.starts_with("GetFMUState") && !n.starts_with("GetFMUstate"));
+                // FMI 2.0 may save the state in Error (FMI 3.0 is in Terminated instead)
+                assert!(!n.starts_with("GetFMUState"));
             }
         }
     }
@@ -360,8 +383,19 @@ mod tests {
             may_set(&output, State::Instantiated).unwrap_err(),
             "variable x (vr 1) cannot be set: causality output"
         );
+        // a non-constant variable with initial = exact: Instantiated and initialization
+        // only; approx: Instantiated only
+        let exact = output.initial(Initial::Exact);
+        let approx = v(Causality::Local, Variability::Continuous).initial(Initial::Approx);
+        assert!(may_set(&exact, State::Instantiated).is_ok());
+        assert!(may_set(&exact, State::InitializationMode).is_ok());
+        assert!(may_set(&exact, State::StepMode).unwrap_err().contains("initial exact"));
+        assert!(may_set(&approx, State::Instantiated).is_ok());
+        assert!(may_set(&approx, State::InitializationMode).is_err());
+        let constant = v(Causality::Output, Variability::Constant).initial(Initial::Exact);
+        assert!(may_set(&constant, State::Instantiated).is_err());
         for s in State::ALL {
-            assert_eq!(State::from_saved(s as u8).is_some(), SAVABLE.contains(s));
+            assert_eq!(State::from_saved(s as u8).is_some(), SAVABLE2.contains(s));
         }
     }
 }

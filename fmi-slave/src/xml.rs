@@ -443,8 +443,19 @@ fn render<M: Model>(version: FmiVersion, token: &str) -> String {
                     continue;
                 }
                 let _ = writeln!(out, "    <{element}>");
-                for (i, _) in list {
-                    let _ = writeln!(out, "      <Unknown index=\"{}\"/>", i + 1);
+                for (i, v) in list {
+                    let _ = write!(out, "      <Unknown index=\"{}\"", i + 1);
+                    if element == "Outputs" {
+                        // FMI 2.0: the 1-based indices of the knowns (inputs) it depends on
+                        let deps: Vec<String> = v
+                            .dependencies
+                            .iter()
+                            .filter_map(|d| M::VARIABLES.iter().position(|w| w.vr == *d))
+                            .map(|k| (k + 1).to_string())
+                            .collect();
+                        attr(&mut out, "dependencies", &deps.join(" "));
+                    }
+                    out.push_str("/>\n");
                 }
                 let _ = writeln!(out, "    </{element}>");
             }
@@ -452,7 +463,13 @@ fn render<M: Model>(version: FmiVersion, token: &str) -> String {
         FmiVersion::V3 => {
             for (element, list) in [("Output", &outputs), ("InitialUnknown", &initial)] {
                 for (_, v) in list {
-                    let _ = writeln!(out, "    <{element} valueReference=\"{}\"/>", v.vr);
+                    let _ = write!(out, "    <{element} valueReference=\"{}\"", v.vr);
+                    if element == "Output" {
+                        // FMI 3.0: the value references of the inputs it depends on
+                        let deps: Vec<String> = v.dependencies.iter().map(u32::to_string).collect();
+                        attr(&mut out, "dependencies", &deps.join(" "));
+                    }
+                    out.push_str("/>\n");
                 }
             }
         }

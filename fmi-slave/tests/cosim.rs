@@ -75,7 +75,8 @@ fn guid() -> CString {
     cstr(&instantiation_token::<FallingMass>(FmiVersion::V2))
 }
 
-fn new2(name: &str, logging: bool) -> fmi2Component {
+/// fmi2Instantiate with the given `loggingOn`.
+fn new2_raw(name: &str, logging_on: bool) -> fmi2Component {
     let cb = callbacks();
     let n = cstr(name);
     // SAFETY: all pointers valid for the call.
@@ -87,10 +88,30 @@ fn new2(name: &str, logging: bool) -> fmi2Component {
             null(),
             &cb,
             0,
-            i32::from(logging),
+            i32::from(logging_on),
         )
     };
     assert!(!c.is_null(), "{:?}", logs2(name));
+    c
+}
+
+/// The categories that report non-OK statuses.
+const STATUS_CATEGORIES: [&CStr; 3] = [c"logStatusDiscard", c"logStatusError", c"logStatusFatal"];
+
+/// An instance that logs everything (`logging`) or only its Discard/Error/Fatal messages:
+/// loggingOn = true, then, as FMI 3.0 2.3.1's example does, all categories off and the
+/// status categories on. The log lines of this set-up are dropped.
+fn new2(name: &str, logging: bool) -> fmi2Component {
+    let c = new2_raw(name, true);
+    if !logging {
+        let cats = STATUS_CATEGORIES.map(CStr::as_ptr);
+        // SAFETY: a live instance; `cats` holds 3 valid strings.
+        unsafe {
+            assert_eq!(fmi2SetDebugLogging(c, 0, 0, null()), fmi2Status_fmi2OK);
+            assert_eq!(fmi2SetDebugLogging(c, 1, 3, cats.as_ptr()), fmi2Status_fmi2OK);
+        }
+        LINES.lock().unwrap().retain(|(t, _, _)| t != name);
+    }
     c
 }
 
@@ -133,7 +154,8 @@ unsafe extern "C" fn log3(env: *mut c_void, status: fmi3Status, cat: *const c_ch
     ));
 }
 
-fn new3(log: &Log3, logging: bool) -> fmi3Instance {
+/// fmi3InstantiateCoSimulation with the given `loggingOn`.
+fn new3_raw(log: &Log3, logging_on: bool) -> fmi3Instance {
     let token = cstr(&instantiation_token::<FallingMass>(FmiVersion::V3));
     // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
     // instances and FMU states of this library, one thread per instance.
@@ -143,7 +165,7 @@ fn new3(log: &Log3, logging: bool) -> fmi3Instance {
             token.as_ptr(),
             null(),
             false,
-            logging,
+            logging_on,
             false,
             false,
             null(),
@@ -154,6 +176,21 @@ fn new3(log: &Log3, logging: bool) -> fmi3Instance {
         )
     };
     assert!(!i.is_null(), "{:?}", log.lock().unwrap());
+    i
+}
+
+/// As [`new2`]: everything, or only the non-OK statuses (the set-up's lines dropped).
+fn new3(log: &Log3, logging: bool) -> fmi3Instance {
+    let i = new3_raw(log, true);
+    if !logging {
+        let cats = STATUS_CATEGORIES.map(CStr::as_ptr);
+        // SAFETY: a live instance; `cats` holds 3 valid strings.
+        unsafe {
+            assert_eq!(fmi3SetDebugLogging(i, false, 0, null()), fmi3Status_fmi3OK);
+            assert_eq!(fmi3SetDebugLogging(i, true, 3, cats.as_ptr()), fmi3Status_fmi3OK);
+        }
+        log.lock().unwrap().clear();
+    }
     i
 }
 
@@ -362,7 +399,7 @@ fn instantiation_errors() {
             null(),
             &cb,
             0,
-            0,
+            1,
         );
         assert!(c.is_null());
         let msg = last("badguid");
@@ -395,7 +432,7 @@ fn instantiation_errors() {
             null(),
             &cb,
             0,
-            0
+            1
         )
         .is_null());
         assert!(last("me2").contains("CoSimulation only"));
@@ -406,7 +443,7 @@ fn instantiation_errors() {
             null(),
             &cb,
             0,
-            0
+            1
         )
         .is_null());
         assert!(last("?").contains("missing or empty instance name"));
@@ -423,7 +460,7 @@ fn instantiation_errors() {
             c"{x}".as_ptr(),
             null(),
             false,
-            false,
+            true,
             false,
             false,
             null(),
@@ -441,7 +478,7 @@ fn instantiation_errors() {
             g.as_ptr(),
             null(),
             false,
-            false,
+            true,
             false,
             false,
             null(),
@@ -456,7 +493,7 @@ fn instantiation_errors() {
             token.as_ptr(),
             null(),
             false,
-            false,
+            true,
             true,
             false,
             null(),
@@ -468,8 +505,7 @@ fn instantiation_errors() {
         .is_null());
         assert!(last3(&log).contains("eventModeUsed"));
         assert!(
-            fmi3InstantiateModelExchange(c"b".as_ptr(), token.as_ptr(), null(), false, false, env, Some(log3))
-                .is_null()
+            fmi3InstantiateModelExchange(c"b".as_ptr(), token.as_ptr(), null(), false, true, env, Some(log3)).is_null()
         );
         assert!(last3(&log).contains("ModelExchange: not supported"));
         assert!(fmi3InstantiateScheduledExecution(
@@ -490,7 +526,7 @@ fn instantiation_errors() {
             token.as_ptr(),
             null(),
             false,
-            false,
+            true,
             false,
             false,
             null(),
@@ -623,12 +659,7 @@ fn set_checks() {
     // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
     // instances and FMU states of this library, one thread per instance.
     unsafe {
-        let cases: [(u32, f64, &str); 5] = [
-            (
-                VR_H,
-                1.0,
-                "fmi2SetReal: variable h (vr 1) cannot be set: causality output",
-            ),
+        let cases: [(u32, f64, &str); 3] = [
             (
                 VR_WEIGHT,
                 1.0,
@@ -638,11 +669,6 @@ fn set_checks() {
                 VR_G,
                 f64::NAN,
                 "fmi2SetReal: variable g (vr 3): value NaN is not finite",
-            ),
-            (
-                VR_MASS,
-                0.0,
-                "fmi2SetReal: variable mass (vr 4): value 0 is outside the range [0.1, 100]",
             ),
             (
                 0,
@@ -664,14 +690,23 @@ fn set_checks() {
         assert_eq!(fmi2SetInteger(c, &VR_DRAG, 1, &4), fmi2Status_fmi2Error);
         assert_eq!(
             last("set2"),
-            "fmi2SetInteger: variable drag (vr 5): value 4 is outside the range [1, 3]"
+            "fmi2SetInteger: variable drag (vr 5): value 4 is not an item of the enumeration DragLaw (1..=3)"
         );
+        fmi2Reset(c);
+        // a min/max violation is Discard: nothing stored, the instance stays in its state
+        assert_eq!(fmi2SetReal(c, &VR_MASS, 1, &0.0), fmi2Status_fmi2Discard);
+        assert_eq!(
+            last("set2"),
+            "fmi2SetReal: variable mass (vr 4): value 0 is outside the range [0.1, 100]"
+        );
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK, "still Instantiated");
+        assert_eq!(real2(c, VR_MASS), 1.0);
         fmi2Reset(c);
         assert_eq!(fmi2SetString(c, &VR_G, 1, null()), fmi2Status_fmi2Error);
         assert_eq!(last("set2"), "fmi2SetString: variable g (vr 3) is not of type String");
         fmi2Reset(c);
         // all or nothing: the valid first value is not applied when the second fails
-        let (vrs, xs) = ([VR_G, VR_H], [5.0, 1.0]);
+        let (vrs, xs) = ([VR_G, VR_WEIGHT], [5.0, 1.0]);
         assert_eq!(fmi2SetReal(c, vrs.as_ptr(), 2, xs.as_ptr()), fmi2Status_fmi2Error);
         fmi2Reset(c);
         fmi2EnterInitializationMode(c);
@@ -683,7 +718,7 @@ fn set_checks() {
         assert_eq!(fmi2SetReal(c, &VR_G, 1, &3.0), fmi2Status_fmi2Error);
         assert_eq!(
             last("set2"),
-            "fmi2SetReal: variable g (vr 3) cannot be set in state StepMode: causality parameter, variability fixed"
+            "fmi2SetReal: variable g (vr 3) cannot be set in state StepMode: causality parameter, variability fixed, initial exact"
         );
         fmi2FreeInstance(c);
     }
@@ -950,20 +985,37 @@ fn deserializing_garbage_never_panics() {
 }
 
 #[test]
-fn panic_becomes_fatal() {
+fn panic_becomes_error() {
     let c = ready2("panic2");
     // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
     // instances and FMU states of this library, one thread per instance.
     unsafe {
         assert_eq!(fmi2SetReal(c, &VR_THRUST, 1, &666.0), fmi2Status_fmi2OK);
-        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Fatal);
+        // contained in this instance: Error (Fatal would forbid every further call)
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
         assert_eq!(last("panic2"), "fmi2DoStep: panic: the devil's thrust");
-        assert_eq!(fmi2Reset(c), fmi2Status_fmi2Error);
-        assert_eq!(last("panic2"), "fmi2Reset: illegal call sequence in state Fatal");
         let mut x = 0.0;
-        assert_eq!(fmi2GetReal(c, &VR_H, 1, &mut x), fmi2Status_fmi2Error);
+        assert_eq!(fmi2GetReal(c, &VR_H, 1, &mut x), fmi2Status_fmi2OK, "inspection");
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(last("panic2"), "fmi2DoStep: illegal call sequence in state Error");
+        // reset recovers
+        assert_eq!(fmi2Reset(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2OK);
         fmi2FreeInstance(c);
     }
+    let log = Log3::default();
+    let i = ready3(&log);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi3SetFloat64(i, &VR_THRUST, 1, &666.0, 1), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 0.0, 0.1), fmi3Status_fmi3Error);
+        assert_eq!(last3(&log), "fmi3DoStep: panic: the devil's thrust");
+        assert_eq!(fmi3Reset(i), fmi3Status_fmi3OK);
+        fmi3FreeInstance(i);
+    }
+    assert!(log.lock().unwrap().iter().all(|e| e.0 == fmi3Status_fmi3Error));
 }
 
 #[test]
@@ -988,6 +1040,11 @@ fn debug_logging_categories() {
             ["InitializationMode -> StepMode".to_string()][..]
         );
         let bad = [c"logEverything".as_ptr()];
+        assert_eq!(fmi2SetDebugLogging(c, 1, 1, bad.as_ptr()), fmi2Status_fmi2Error);
+        // only logEvents is on (FMI 2.0: "only debug messages according to the categories
+        // argument"): the transition is logged, the Error message is not
+        assert_eq!(last("dbg2"), "StepMode -> Error");
+        assert_eq!(fmi2SetDebugLogging(c, 1, 0, null()), fmi2Status_fmi2OK);
         assert_eq!(fmi2SetDebugLogging(c, 1, 1, bad.as_ptr()), fmi2Status_fmi2Error);
         assert_eq!(
             last("dbg2"),
@@ -1045,5 +1102,470 @@ fn many_instances_in_many_threads_agree() {
         for r in h.join().unwrap() {
             assert_eq!(r, reference);
         }
+    }
+}
+
+// ---------------------------------------------------------------- conformance findings
+
+#[test]
+fn logging_off_means_no_callback_at_all() {
+    // FMI 3.0 2.3.1: with loggingOn = false "the logMessage callback function must not be
+    // called by the FMU"; FMI 2.0 2.1.5: "logger should only be called for log categories
+    // that were enabled".
+    let c = new2_raw("quiet2", false);
+    let cb = callbacks();
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(fmi2SetReal(c, &VR_MASS, 1, &0.0), fmi2Status_fmi2Error, "in Error");
+        assert!(logs2("quiet2").is_empty(), "{:?}", logs2("quiet2"));
+        // a failed instantiation with loggingOn = false is silent too
+        let bad = fmi2Instantiate(
+            c"quietbad".as_ptr(),
+            fmi2Type_fmi2CoSimulation,
+            c"{x}".as_ptr(),
+            null(),
+            &cb,
+            0,
+            0,
+        );
+        assert!(bad.is_null());
+        assert!(logs2("quietbad").is_empty());
+        // switched on later: errors are reported; the Error category off: not any more
+        assert_eq!(fmi2SetDebugLogging(c, 1, 0, null()), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(last("quiet2"), "fmi2DoStep: illegal call sequence in state Error");
+        let events = [c"logEvents".as_ptr()];
+        assert_eq!(fmi2SetDebugLogging(c, 1, 1, events.as_ptr()), fmi2Status_fmi2OK);
+        let before = logs2("quiet2").len();
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(logs2("quiet2").len(), before, "logStatusError is off");
+        fmi2FreeInstance(c);
+    }
+    let log = Log3::default();
+    let i = new3_raw(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(step3(i, 0.0, 0.1), fmi3Status_fmi3Error);
+        assert_eq!(fmi3SetFloat64(i, &VR_MASS, 1, &0.0, 1), fmi3Status_fmi3Error);
+        assert!(log.lock().unwrap().is_empty(), "{:?}", log.lock().unwrap());
+        fmi3FreeInstance(i);
+        let token = cstr(&instantiation_token::<FallingMass>(FmiVersion::V3));
+        let env = &log as *const Log3 as *mut c_void;
+        let me = fmi3InstantiateModelExchange(c"me".as_ptr(), token.as_ptr(), null(), false, false, env, Some(log3));
+        assert!(me.is_null());
+        let bad = fmi3InstantiateCoSimulation(
+            c"b".as_ptr(),
+            c"{x}".as_ptr(),
+            null(),
+            false,
+            false,
+            false,
+            false,
+            null(),
+            0,
+            env,
+            Some(log3),
+            None,
+        );
+        assert!(bad.is_null());
+        assert!(log.lock().unwrap().is_empty(), "{:?}", log.lock().unwrap());
+    }
+}
+
+#[test]
+fn fmi3_set_debug_logging_switches_only_the_named_categories() {
+    let log = Log3::default();
+    let i = new3_raw(&log, true);
+    let count = |cat: &str| log.lock().unwrap().iter().filter(|e| e.1 == cat).count();
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        // logCalls off: logEvents stays on
+        let calls = [c"logCalls".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(i, false, 1, calls.as_ptr()), fmi3Status_fmi3OK);
+        let (c0, e0) = (count("logCalls"), count("logEvents"));
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(count("logCalls"), c0);
+        assert_eq!(count("logEvents"), e0 + 1);
+        // logCalls on again (this call itself is not logged: it was off), nothing else changes
+        assert_eq!(fmi3SetDebugLogging(i, true, 1, calls.as_ptr()), fmi3Status_fmi3OK);
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+        assert_eq!(count("logCalls"), c0 + 1);
+        assert_eq!(count("logEvents"), e0 + 2);
+        // the Error category off: an error is not reported, the transition still is
+        let errors = [c"logStatusError".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(i, false, 1, errors.as_ptr()), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 5.0, 0.1), fmi3Status_fmi3Error);
+        assert_eq!(count("logStatusError"), 0);
+        assert_eq!(last3(&log), "StepMode -> Terminated");
+        // an unknown name changes nothing
+        let bad = [c"logCalls".as_ptr(), c"nope".as_ptr()];
+        assert_eq!(fmi3SetDebugLogging(i, false, 2, bad.as_ptr()), fmi3Status_fmi3Error);
+        let c1 = count("logCalls");
+        assert_eq!(fmi3Reset(i), fmi3Status_fmi3OK);
+        assert_eq!(count("logCalls"), c1 + 1);
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn stop_time_is_enforced_when_defined() {
+    let c = new2("stop2", false);
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 0.3), fmi2Status_fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2Status_fmi2OK);
+        // 30 steps of 0.01 accumulate rounding (0.30000000000000016): still accepted
+        let mut t = 0.0;
+        for _ in 0..30 {
+            assert_eq!(fmi2DoStep(c, t, 0.01, 0), fmi2Status_fmi2OK, "t = {t}");
+            t += 0.01;
+        }
+        assert!(t > 0.3);
+        assert_eq!(fmi2DoStep(c, t, 0.01, 0), fmi2Status_fmi2Error);
+        assert!(last("stop2").contains("after stopTime 0.3"), "{}", last("stop2"));
+        // reset forgets the stop time
+        assert_eq!(fmi2Reset(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.1), fmi2Status_fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(c, 0.0, 1.0, 0), fmi2Status_fmi2OK, "stopTimeDefined = false");
+        assert_eq!(fmi2Reset(c), fmi2Status_fmi2OK);
+        assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 1.0, 1, 0.5), fmi2Status_fmi2Error);
+        assert!(last("stop2").contains("stopTime 0.5 must be finite and not before startTime 1"));
+        fmi2FreeInstance(c);
+    }
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 1.0, true, 1.2),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 1.0, 0.1), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 1.1, 0.15), fmi3Status_fmi3Error);
+        assert!(last3(&log).contains("would end after stopTime 1.2"), "{}", last3(&log));
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn variables_with_initial_exact_can_be_set_before_initialization_ends() {
+    // FMI 2.0 co-simulation state table, conditions 1 and 3; FMI 3.0 alike: h and v are
+    // outputs with initial = "exact".
+    let c = new2("exact2", false);
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        assert_eq!(
+            fmi2SetReal(c, &VR_H, 1, &5.0),
+            fmi2Status_fmi2OK,
+            "{:?}",
+            logs2("exact2")
+        );
+        assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!(real2(c, VR_H), 5.0);
+        assert_eq!(fmi2SetReal(c, &VR_V, 1, &1.0), fmi2Status_fmi2OK);
+        assert_eq!(fmi2ExitInitializationMode(c), fmi2Status_fmi2OK);
+        assert_eq!((real2(c, VR_H), real2(c, VR_V)), (5.0, 1.0));
+        assert_eq!(fmi2SetReal(c, &VR_H, 1, &1.0), fmi2Status_fmi2Error);
+        assert_eq!(
+            last("exact2"),
+            "fmi2SetReal: variable h (vr 1) cannot be set in state StepMode: causality output, variability continuous, initial exact"
+        );
+        fmi2FreeInstance(c);
+    }
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            fmi3SetFloat64(i, &VR_H, 1, &3.0, 1),
+            fmi3Status_fmi3OK,
+            "{:?}",
+            log.lock().unwrap()
+        );
+        let mut h = 0.0;
+        assert_eq!(fmi3GetFloat64(i, &VR_H, 1, &mut h, 1), fmi3Status_fmi3OK);
+        assert_eq!(h, 3.0);
+        // a calculated output still cannot be set
+        assert_eq!(fmi3SetInt32(i, &VR_STEPS, 1, &1, 1), fmi3Status_fmi3Error);
+        assert_eq!(
+            last3(&log),
+            "fmi3SetInt32: variable steps (vr 7) cannot be set: causality output"
+        );
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn fmu_state_can_be_saved_after_an_error() {
+    let c = ready2("errsave2");
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(c, 7.0, 0.1, 0), fmi2Status_fmi2Error);
+        // FMI 2.0 state table: fmi2GetFMUstate in the error column (condition 7)
+        let mut s: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2GetFMUstate(c, &mut s), fmi2Status_fmi2OK, "{}", last("errsave2"));
+        let mut size = 0;
+        assert_eq!(fmi2SerializedFMUstateSize(c, s, &mut size), fmi2Status_fmi2OK);
+        let mut buf = vec![0 as fmi2Byte; size];
+        assert_eq!(fmi2SerializeFMUstate(c, s, buf.as_mut_ptr(), size), fmi2Status_fmi2OK);
+        let mut s2: fmi2FMUstate = null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(c, buf.as_ptr(), size, &mut s2),
+            fmi2Status_fmi2OK,
+            "{}",
+            last("errsave2")
+        );
+        assert_eq!(fmi2Reset(c), fmi2Status_fmi2OK);
+        // restoring it restores the Error state it was taken in
+        assert_eq!(fmi2SetFMUstate(c, s), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(c, 0.1, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(last("errsave2"), "fmi2DoStep: illegal call sequence in state Error");
+        fmi2FreeFMUstate(c, &mut s);
+        fmi2FreeFMUstate(c, &mut s2);
+        fmi2FreeInstance(c);
+    }
+    let log = Log3::default();
+    let i = ready3(&log);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(step3(i, 7.0, 0.1), fmi3Status_fmi3Error);
+        // FMI 3.0 2.3.1: after Error the FMU is in Terminated, where the state can be saved
+        let mut s: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut s), fmi3Status_fmi3OK, "{}", last3(&log));
+        assert_eq!(step3(i, 0.0, 0.1), fmi3Status_fmi3Error);
+        assert_eq!(last3(&log), "fmi3DoStep: illegal call sequence in state Terminated");
+        assert_eq!(fmi3FreeFMUState(i, &mut s), fmi3Status_fmi3OK);
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn fmi3_min_max_violation_is_discard() {
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        let (vrs, xs) = ([VR_G, VR_MASS], [5.0, 1000.0]);
+        assert_eq!(
+            fmi3SetFloat64(i, vrs.as_ptr(), 2, xs.as_ptr(), 2),
+            fmi3Status_fmi3Discard
+        );
+        assert_eq!(
+            log.lock().unwrap().last().map(|e| (e.0, e.1.clone())),
+            Some((fmi3Status_fmi3Discard, "logStatusDiscard".to_string()))
+        );
+        assert!(last3(&log).contains("mass (vr 4): value 1000 is outside the range [0.1, 100]"));
+        // nothing stored, still Instantiated
+        let mut g = 0.0;
+        assert_eq!(fmi3GetFloat64(i, &VR_G, 1, &mut g, 1), fmi3Status_fmi3OK);
+        assert_eq!(g, 9.81);
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        // non-finite stays an Error
+        assert_eq!(fmi3SetFloat64(i, &VR_G, 1, &f64::NAN, 1), fmi3Status_fmi3Error);
+        fmi3FreeInstance(i);
+    }
+}
+
+fn instantiate3_required(log: &Log3, vrs: *const u32, n: usize) -> fmi3Instance {
+    let token = cstr(&instantiation_token::<FallingMass>(FmiVersion::V3));
+    // SAFETY: valid strings; `vrs` as the test intends (NULL or `n` values).
+    unsafe {
+        fmi3InstantiateCoSimulation(
+            c"req".as_ptr(),
+            token.as_ptr(),
+            null(),
+            false,
+            true,
+            false,
+            false,
+            vrs,
+            n,
+            log as *const Log3 as *mut c_void,
+            Some(log3),
+            None,
+        )
+    }
+}
+
+#[test]
+fn required_intermediate_variables_are_checked() {
+    let log = Log3::default();
+    let ok = [VR_H, VR_THRUST];
+    let i = instantiate3_required(&log, ok.as_ptr(), 2);
+    assert!(!i.is_null(), "{:?}", log.lock().unwrap());
+    // SAFETY: a live instance.
+    unsafe { fmi3FreeInstance(i) };
+    let bad = [VR_H, 99];
+    assert!(instantiate3_required(&log, bad.as_ptr(), 2).is_null());
+    assert_eq!(
+        last3(&log),
+        "fmi3InstantiateCoSimulation: requiredIntermediateVariables: unknown value reference 99"
+    );
+    assert!(instantiate3_required(&log, null(), 1).is_null());
+    assert_eq!(
+        last3(&log),
+        "fmi3InstantiateCoSimulation: requiredIntermediateVariables is NULL, but nRequiredIntermediateVariables = 1"
+    );
+    let i = instantiate3_required(&log, null(), 0);
+    assert!(!i.is_null());
+    // SAFETY: a live instance.
+    unsafe { fmi3FreeInstance(i) };
+}
+
+static RAW: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// A logger that is not variadic, as fmpy's ctypes callback: it sees the message argument.
+unsafe extern "C" fn raw_logger(
+    _env: fmi2ComponentEnvironment,
+    _name: fmi2String,
+    _status: fmi2Status,
+    _category: fmi2String,
+    message: fmi2String,
+) {
+    // SAFETY: NUL-terminated by the FMU.
+    let m = unsafe { CStr::from_ptr(message) };
+    RAW.lock().unwrap().push(m.to_string_lossy().into_owned());
+}
+
+#[test]
+fn fmi2_logger_gets_the_text_as_the_message() {
+    type Fixed = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String);
+    type Variadic = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+    // SAFETY: what a ctypes host does: a fixed-argument function where a variadic one is
+    // expected. On the C ABIs the FMUs are built for, a call with only the fixed arguments
+    // passes them as for the fixed function.
+    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(raw_logger) };
+    let cb = fmi2CallbackFunctions {
+        logger: Some(logger),
+        ..callbacks()
+    };
+    // SAFETY: the test calls the FMU as a host must.
+    unsafe {
+        let c = fmi2Instantiate(
+            c"raw".as_ptr(),
+            fmi2Type_fmi2CoSimulation,
+            guid().as_ptr(),
+            null(),
+            &cb,
+            0,
+            1,
+        );
+        assert!(!c.is_null());
+        assert_eq!(fmi2DoStep(c, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        let bad = [c"100%s".as_ptr()];
+        assert_eq!(fmi2SetDebugLogging(c, 1, 1, bad.as_ptr()), fmi2Status_fmi2Error);
+        fmi2FreeInstance(c);
+    }
+    let raw = RAW.lock().unwrap();
+    assert!(
+        raw.contains(&"fmi2DoStep: illegal call sequence in state Instantiated".to_string()),
+        "{raw:?}"
+    );
+    // '%' is doubled, so that a printf-style logger prints it as it is
+    assert!(
+        raw.contains(&"fmi2SetDebugLogging: unknown log category \"100%%s\"".to_string()),
+        "{raw:?}"
+    );
+    // and the printf-style logger (fmi-sys's handler) does
+    let c = new2("pct2", false);
+    // SAFETY: as above.
+    unsafe {
+        let bad = [c"100%s".as_ptr()];
+        assert_eq!(fmi2SetDebugLogging(c, 1, 1, bad.as_ptr()), fmi2Status_fmi2Error);
+        fmi2FreeInstance(c);
+    }
+    assert_eq!(last("pct2"), "fmi2SetDebugLogging: unknown log category \"100%s\"");
+}
+
+#[test]
+fn fmu_states_belong_to_their_instance() {
+    let a = ready2("own-a");
+    let b = ready2("own-b");
+    // SAFETY: the test calls the FMU as a host must, except where it deliberately passes a
+    // state of another instance or a freed one: the FMU refuses those without touching them.
+    unsafe {
+        let mut s: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2GetFMUstate(a, &mut s), fmi2Status_fmi2OK);
+        assert_eq!(fmi2SetFMUstate(b, s), fmi2Status_fmi2Error);
+        assert!(last("own-b").contains("was not created by this instance, or was already freed"));
+        fmi2Reset(b);
+        let mut copy = s;
+        assert_eq!(fmi2FreeFMUstate(a, &mut s), fmi2Status_fmi2OK);
+        assert!(s.is_null());
+        // a second free of the same pointer is refused, not a double free
+        assert_eq!(fmi2FreeFMUstate(a, &mut copy), fmi2Status_fmi2Error);
+        assert!(last("own-a").contains("already freed"));
+        assert_eq!(fmi2Reset(a), fmi2Status_fmi2OK);
+        // NULL pointer arguments are ignored (FMI: "If a null pointer is provided, the call
+        // is ignored"), and the instance stays usable
+        assert_eq!(fmi2FreeFMUstate(a, null_mut()), fmi2Status_fmi2OK);
+        let mut none: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2FreeFMUstate(a, &mut none), fmi2Status_fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(a), fmi2Status_fmi2OK);
+        // states still held are freed by freeInstance (valgrind: no leak)
+        let mut kept: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2GetFMUstate(a, &mut kept), fmi2Status_fmi2OK);
+        fmi2FreeInstance(a);
+        fmi2FreeInstance(b);
+    }
+    let log = Log3::default();
+    let i = ready3(&log);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi3FreeFMUState(i, null_mut()), fmi3Status_fmi3OK);
+        let mut s: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut s), fmi3Status_fmi3OK);
+        let mut s2: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut s2), fmi3Status_fmi3OK);
+        fmi3FreeInstance(i);
+    }
+}
+
+#[test]
+fn foreign_instance_pointers_are_refused() {
+    // SAFETY: deliberate misuse with pointers to readable memory: the FMU reads the first word
+    // only, finds no instance tag, and answers Error without touching anything else.
+    unsafe {
+        let mut zeros = [0u64; 64];
+        let p = zeros.as_mut_ptr().cast::<c_void>();
+        assert_eq!(fmi2DoStep(p, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        assert_eq!(fmi2Reset(p), fmi2Status_fmi2Error);
+        assert_eq!(step3(p, 0.0, 0.1), fmi3Status_fmi3Error);
+        fmi2FreeInstance(p);
+        fmi3FreeInstance(p);
+        assert!(zeros.iter().all(|&w| w == 0), "nothing written");
+        // misaligned: not even read
+        let odd = zeros.as_mut_ptr().cast::<u8>().add(1).cast::<c_void>();
+        assert_eq!(fmi2Terminate(odd), fmi2Status_fmi2Error);
+        // an FMU state is not an instance
+        let c = ready2("tag2");
+        let mut s: fmi2FMUstate = null_mut();
+        assert_eq!(fmi2GetFMUstate(c, &mut s), fmi2Status_fmi2OK);
+        assert_eq!(fmi2DoStep(s, 0.0, 0.1, 0), fmi2Status_fmi2Error);
+        fmi2FreeInstance(s);
+        assert_eq!(
+            fmi2DoStep(c, 0.0, 0.1, 0),
+            fmi2Status_fmi2OK,
+            "the real instance is untouched"
+        );
+        fmi2FreeInstance(c);
     }
 }

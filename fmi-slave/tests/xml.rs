@@ -68,6 +68,13 @@ fn fmi2_description_contents() {
             .collect()
     };
     assert_eq!(idx("Outputs"), ["2", "3", "8", "9"]);
+    // computed in doStep: no output depends on an input directly (no dependencies attribute
+    // would mean "depends on every known", an algebraic loop for a strict host)
+    let outputs = doc.descendants().find(|n| n.has_tag_name("Outputs")).unwrap();
+    assert!(outputs
+        .children()
+        .filter(|n| n.is_element())
+        .all(|n| n.attribute("dependencies") == Some("")));
     assert_eq!(idx("InitialUnknowns"), ["8", "9", "10"]);
     let weight = vars.iter().find(|n| n.attribute("name") == Some("weight")).unwrap();
     assert!(weight
@@ -147,6 +154,10 @@ fn fmi3_description_contents() {
         .map(|n| n.attribute("valueReference").unwrap())
         .collect();
     assert_eq!(outputs, ["1", "2", "7", "8"]);
+    assert!(doc
+        .descendants()
+        .filter(|n| n.has_tag_name("Output"))
+        .all(|n| n.attribute("dependencies") == Some("")));
     let initial: Vec<_> = doc
         .descendants()
         .filter(|n| n.has_tag_name("InitialUnknown"))
@@ -212,8 +223,10 @@ fn token_is_a_pure_function_of_the_table() {
 struct Broken;
 
 const BROKEN: &[Variable] = &[
-    Variable::new("x", 1, VarType::Int32, Causality::Output, Variability::Continuous),
-    Variable::new("x", 1, VarType::Boolean, Causality::Parameter, Variability::Fixed).min(0.0),
+    Variable::new("x", 1, VarType::Int32, Causality::Output, Variability::Continuous).depends_on(&[1]),
+    Variable::new("x", 1, VarType::Boolean, Causality::Parameter, Variability::Fixed)
+        .min(0.0)
+        .depends_on(&[1]),
 ];
 
 impl Model for Broken {
@@ -246,6 +259,8 @@ fn table_check_reports_every_problem() {
         "Boolean variables have no min/max",
         "start value",
         "exactly one independent variable",
+        "dependency vr 1 is not an input of the model",
+        "only outputs declare dependencies",
     ] {
         assert!(problems.contains(expected), "{expected} missing in:\n{problems}");
     }
@@ -345,6 +360,58 @@ fn fmi3_unit_type_names_are_unique() {
     assert!(xml2.contains("<Real unit=\"s\"/>"));
 }
 
+/// A model with one direct-feedthrough output, declared in the table.
+#[derive(Clone, Default)]
+struct Feedthrough;
+
+const FEEDTHROUGH: &[Variable] = &[
+    Variable::time(0),
+    Variable::new("u", 1, VarType::Float64, Causality::Input, Variability::Continuous),
+    Variable::new("y", 2, VarType::Float64, Causality::Output, Variability::Continuous).depends_on(&[1]),
+    Variable::new("z", 3, VarType::Float64, Causality::Output, Variability::Continuous),
+];
+
+impl Model for Feedthrough {
+    const INFO: fmi_slave::ModelInfo = fmi_slave::ModelInfo {
+        model_identifier: "feedthrough",
+        ..FallingMass::INFO
+    };
+    const VARIABLES: &'static [Variable] = FEEDTHROUGH;
+    fn get(&self, _: u32) -> Value {
+        Value::Float64(0.0)
+    }
+    fn set(&mut self, _: u32, _: Value) {}
+    fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn do_step(&mut self, _: f64, _: f64) -> Result<(), String> {
+        Ok(())
+    }
+    fn save(&self, _: &mut StateWriter) {}
+    fn load(_: &mut StateReader<'_>) -> Result<Self, StateError> {
+        Ok(Feedthrough)
+    }
+}
+
+#[test]
+fn declared_feedthrough_becomes_dependencies() {
+    check_table::<Feedthrough>().unwrap();
+    let xml2 = model_description::<Feedthrough>(FmiVersion::V2).unwrap();
+    // FMI 2.0: 1-based indices (u is the second variable)
+    assert!(xml2.contains("<Unknown index=\"3\" dependencies=\"2\"/>"), "{xml2}");
+    assert!(xml2.contains("<Unknown index=\"4\" dependencies=\"\"/>"), "{xml2}");
+    let xml3 = model_description::<Feedthrough>(FmiVersion::V3).unwrap();
+    // FMI 3.0: value references
+    assert!(
+        xml3.contains("<Output valueReference=\"2\" dependencies=\"1\"/>"),
+        "{xml3}"
+    );
+    assert!(
+        xml3.contains("<Output valueReference=\"3\" dependencies=\"\"/>"),
+        "{xml3}"
+    );
+}
+
 /// fmpy's schema and consistency checks. `FMPY_PYTHON` names a Python with fmpy (the test
 /// command sets it to the project's venv, and then the check is required); without it the
 /// test looks for fmpy in `python3` and skips, saying so, when there is none.
@@ -352,6 +419,7 @@ fn fmi3_unit_type_names_are_unique() {
 fn written_files_pass_fmpy_validate() {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("md");
     write_model_descriptions::<FallingMass>(&dir).unwrap();
+    write_model_descriptions::<Feedthrough>(&dir).unwrap();
     let required = std::env::var_os("FMPY_PYTHON");
     let python = required.clone().unwrap_or_else(|| "python3".into());
     let has_fmpy = std::process::Command::new(&python)
@@ -363,10 +431,15 @@ fn written_files_pass_fmpy_validate() {
         eprintln!("fmpy not installed (set FMPY_PYTHON): skipping fmpy validation");
         return;
     }
-    for v in ["2.0", "3.0"] {
-        let fmu = dir.join(format!("fmu{v}"));
+    for (v, id) in [
+        ("2.0", "falling_mass"),
+        ("3.0", "falling_mass"),
+        ("2.0", "feedthrough"),
+        ("3.0", "feedthrough"),
+    ] {
+        let fmu = dir.join(format!("fmu{v}{id}"));
         std::fs::create_dir_all(&fmu).unwrap();
-        std::fs::copy(dir.join(v).join("falling_mass.xml"), fmu.join("modelDescription.xml")).unwrap();
+        std::fs::copy(dir.join(v).join(format!("{id}.xml")), fmu.join("modelDescription.xml")).unwrap();
         let out = std::process::Command::new(&python)
             .args([
                 "-c",

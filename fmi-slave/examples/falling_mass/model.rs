@@ -141,6 +141,9 @@ impl Model for FallingMass {
 
     fn set(&mut self, vr: u32, value: Value) {
         match (vr, value) {
+            // outputs with initial = exact: settable before initialization ends
+            (VR_H, Value::Float64(x)) => self.h = x,
+            (VR_V, Value::Float64(x)) => self.v = x,
             (VR_G, Value::Float64(x)) => self.g = x,
             (VR_MASS, Value::Float64(x)) => self.mass = x,
             (VR_DRAG, Value::Enumeration(i)) => self.drag = i,
