@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{c139ac2a-5591-d901-69a7-1cfbd9ddf852}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{633458ff-db87-3548-27ba-9f2abde0fd42}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -134,11 +134,11 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="2"/>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
+      <Unknown index="2" dependencies=""/>
+      <Unknown index="3" dependencies=""/>
+      <Unknown index="4" dependencies=""/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="2"/>

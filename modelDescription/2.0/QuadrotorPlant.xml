@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="QuadrotorPlant" guid="{0af6f037-76fd-8db0-fcbc-46ad8e629001}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="QuadrotorPlant" guid="{ffe217fb-4a2a-3deb-219c-7723ec6ffbb5}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="QuadrotorPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -126,15 +126,15 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="3"/>
-      <Unknown index="4"/>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
-      <Unknown index="9"/>
-      <Unknown index="10"/>
-      <Unknown index="11"/>
+      <Unknown index="3" dependencies=""/>
+      <Unknown index="4" dependencies=""/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{897b8193-258c-0104-8edf-88081cb0110d}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{3f055d73-acab-3c81-cd4c-4e4515a06c85}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -65,11 +65,11 @@
     <Float64 name="tau_motor" valueReference="110" description="Motor time constant (0: static motor map)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="10.0" start="0.0"/>
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="1"/>
-    <Output valueReference="2"/>
-    <Output valueReference="3"/>
-    <Output valueReference="4"/>
-    <Output valueReference="5"/>
+    <Output valueReference="1" dependencies=""/>
+    <Output valueReference="2" dependencies=""/>
+    <Output valueReference="3" dependencies=""/>
+    <Output valueReference="4" dependencies=""/>
+    <Output valueReference="5" dependencies=""/>
     <InitialUnknown valueReference="1"/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{0ac8ca7d-c08f-5bbd-4365-a64b1d143f97}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{0528f091-9bc6-6e11-213e-cfdc02f0b76f}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="QuadrotorPlant" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -63,15 +63,15 @@
     <Float64 name="tau_motor" valueReference="110" description="Motor time constant (0: static motor map)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="10.0" start="0.0"/>
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="2"/>
-    <Output valueReference="3"/>
-    <Output valueReference="4"/>
-    <Output valueReference="5"/>
-    <Output valueReference="6"/>
-    <Output valueReference="7"/>
-    <Output valueReference="8"/>
-    <Output valueReference="9"/>
-    <Output valueReference="10"/>
+    <Output valueReference="2" dependencies=""/>
+    <Output valueReference="3" dependencies=""/>
+    <Output valueReference="4" dependencies=""/>
+    <Output valueReference="5" dependencies=""/>
+    <Output valueReference="6" dependencies=""/>
+    <Output valueReference="7" dependencies=""/>
+    <Output valueReference="8" dependencies=""/>
+    <Output valueReference="9" dependencies=""/>
+    <Output valueReference="10" dependencies=""/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>
     <InitialUnknown valueReference="4"/>
