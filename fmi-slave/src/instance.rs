@@ -601,7 +601,8 @@ impl<M: Model> Instance<M> {
 
     /// Writes variables after checking every one of them (all or nothing).
     pub fn set<A: Access>(&mut self, vrs: &[u32], values: &[A::C]) -> Outcome {
-        let mut staged = Vec::with_capacity(vrs.len());
+        // Two passes instead of a staging buffer, so that the per-step path does not
+        // allocate: check every value, then store them all (the second pass cannot fail).
         for (&vr, &c) in vrs.iter().zip(values) {
             let var = find::<M>(vr)?;
             if !A::accepts(var.ty) {
@@ -610,9 +611,10 @@ impl<M: Model> Instance<M> {
             crate::state::may_set(var, self.state).map_err(error)?;
             let value = A::from_c(c, var.ty).map_err(|m| error(format!("variable {} (vr {vr}): {m}", var.name)))?;
             check_value(var, value)?;
-            staged.push((vr, value));
         }
-        for (vr, value) in staged {
+        for (&vr, &c) in vrs.iter().zip(values) {
+            let var = find::<M>(vr)?;
+            let value = A::from_c(c, var.ty).map_err(error)?;
             self.model.set(vr, value);
         }
         Ok(())
