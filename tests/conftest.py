@@ -57,6 +57,9 @@ DT = 0.005  # the default experiment's step [s]
 TOL = 1e-12  # absolute below magnitude 1, relative above
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
+# The FMUs log only enabled categories, so the misuse tests enable those of the non-OK statuses.
+ERRORS_ONLY = "errors only"
+STATUS_CATEGORIES = ("logStatusDiscard", "logStatusError", "logStatusFatal")
 STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
 PLANT_OUTPUTS = ("z", "vz", "az", "thrust", "omega", "power", "energy", "on_ground", "touchdown_speed")
@@ -221,7 +224,7 @@ class Sim:
     their checks). The instance is created at once unless `instantiate=False`.
     """
 
-    def __init__(self, model, version, *, name="instance", token=None, logging_on=False, instantiate=True):
+    def __init__(self, model, version, *, name="instance", token=None, logging_on=ERRORS_ONLY, instantiate=True):
         self.unit = unit(model, version)
         self.model, self.version = model, version
         self.v2 = version == "2.0"
@@ -268,14 +271,19 @@ class Sim:
     def component(self):
         return self.fmu.component
 
-    def instantiate(self, logging_on=False):
+    def instantiate(self, logging_on=ERRORS_ONLY):
         """Creates the instance; raises if the FMU returns NULL (see `try_instantiate`)."""
         if not self.try_instantiate(logging_on):
             raise RuntimeError(f"{self.model} {self.version}: instantiate returned NULL\n{self.log_text()}")
 
-    def try_instantiate(self, logging_on=False, name=_OWN_NAME) -> bool:
+    def try_instantiate(self, logging_on=ERRORS_ONLY, name=_OWN_NAME) -> bool:
         """Calls fmi2Instantiate / fmi3InstantiateCoSimulation itself (so that the instance
-        name can be a NULL pointer: `name=None`; bytes override it); False for NULL."""
+        name can be a NULL pointer: `name=None`; bytes override it); False for NULL.
+
+        `logging_on`: True (every category), False (loggingOn = false: the FMU must not log
+        at all, FMI 3.0 2.3.1) or ERRORS_ONLY (loggingOn = true, then only the categories of
+        the non-OK statuses, as FMI 3.0's own example: all off, then those on; the set-up's
+        log lines are dropped)."""
         f = self.fmu
         instance_name = f.instanceName.encode("utf-8") if name is _OWN_NAME else name
         if self.v2:
@@ -309,6 +317,10 @@ class Sim:
             )
         f.component = c or None
         self.time = 0.0
+        if c and logging_on is ERRORS_ONLY:
+            f.setDebugLogging(False, [])
+            f.setDebugLogging(True, list(STATUS_CATEGORIES))
+            self.log.clear()
         return bool(c)
 
     def free_instance(self):

@@ -1,6 +1,8 @@
-"""Misuse through fmpy's low-level API: every call returns Error (or NULL from instantiate),
-logs an Error message that names the problem, and the process survives (the test going on is
-the proof; `test_nasty_sequence_survives_in_a_subprocess` also checks the exit code)."""
+"""Misuse through fmpy's low-level API: every call returns Error (or NULL from instantiate;
+Discard for a min/max violation), logs a message that names the problem, and the process
+survives (the test going on is the proof; `test_nasty_sequence_survives_in_a_subprocess` also
+checks the exit code). The instances log their non-OK statuses (conftest's ERRORS_ONLY); with
+loggingOn = false they log nothing at all."""
 
 import math
 import pathlib
@@ -9,7 +11,7 @@ import sys
 
 import pytest
 
-from conftest import DT, ERROR, MODELS, OK, VERSIONS, assert_logged, expect_error, status_of
+from conftest import DISCARD, DT, ERROR, MODELS, OK, VERSIONS, assert_logged, expect_error, status_of
 
 HERE = pathlib.Path(__file__).resolve().parent
 NAN, INF = math.nan, math.inf
@@ -149,13 +151,37 @@ def test_calculated_parameters_and_outputs_cannot_be_set(version, model, name, n
     "model,name,value",
     [("QuadrotorPlant", "eta", 2.0), ("QuadrotorPlant", "m", -1.0), ("QuadrotorPlant", "z0", -0.1),
      ("QuadrotorPlant", "n_rotors", 0), ("QuadrotorPlant", "n_rotors", 17),
-     ("LandingReference", "profile", 5), ("LandingReference", "profile", 0),
      ("LandingReference", "beta", 1.5), ("LandingReference", "h_start", -1.0)],
 )
 @pytest.mark.parametrize("version", VERSIONS)
 def test_value_outside_min_max(version, model, name, value, new_sim):
+    """Discard (FMI 3.0 names min/max violations as its example for Discard; FMI 2.0 2.2.7:
+    Discard on a parameter): nothing is stored and the instance goes on."""
     sim = new_sim(model, version)  # parameters may be set right after instantiation
-    expect_error(sim, f"set {name} = {value}", lambda: sim.set(**{name: value}), words=[name, "outside the range"])
+    expect_error(sim, f"set {name} = {value}", lambda: sim.set(**{name: value}), words=[name, "outside the range"],
+                 status=DISCARD)
+    sim.init()  # still Instantiated, not in an error state
+    sim.step()
+    assert sim.get(name) == new_sim(model, version).init().get(name), "a discarded value was stored"
+
+
+@pytest.mark.parametrize("value", [5, 0])
+@pytest.mark.parametrize("version", VERSIONS)
+def test_enumeration_value_that_is_no_item(version, value, new_sim):
+    sim = new_sim("LandingReference", version)
+    expect_error(sim, f"set profile = {value}", lambda: sim.set(profile=value),
+                 words=["profile", "not an item of the enumeration"])
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_logging_off_means_no_log_messages(version, new_sim):
+    """loggingOn = false: not even the errors are logged (FMI 3.0 2.3.1: "the logMessage
+    callback function must not be called by the FMU"; FMI 2.0: only enabled categories)."""
+    sim = new_sim("QuadrotorPlant", version, logging_on=False)
+    assert status_of(sim.fmu.doStep, 0.0, DT) == ERROR
+    bad = new_sim("QuadrotorPlant", version, token="{nope}", instantiate=False)
+    assert not bad.try_instantiate(logging_on=False)
+    assert sim.log == [] and bad.log == [], sim.log_text() + bad.log_text()
 
 
 # --------------------------------------------------------------------------------------------
@@ -255,7 +281,9 @@ def test_error_state_then_reset_recovers(version, new_sim):
     sim = new_sim("QuadrotorPlant", version).init()
     sim.set(thrust_cmd=0.4)
     expect_error(sim, "set thrust_cmd = nan", lambda: sim.set(thrust_cmd=NAN), words=["thrust_cmd"])
-    expect_error(sim, "doStep in state Error", sim.fmu.doStep, 0.0, DT, words=["illegal call sequence", "Error"])
+    # FMI 3.0 2.3.1: after an Error the FMU is in Terminated (FMI 2.0 has an Error state)
+    where = "Error" if version == "2.0" else "Terminated"
+    expect_error(sim, "doStep after an error", sim.fmu.doStep, 0.0, DT, words=["illegal call sequence", where])
     assert sim.get("thrust_cmd") == 0.4
     assert status_of(sim.fmu.reset) == OK, sim.log_text()
     sim.init(z0=1.0)
