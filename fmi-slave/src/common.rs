@@ -233,7 +233,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: *mut c_void, rule: &Rule, state: *mut c
 }
 
 /// freeFMUState: frees `*state` and sets it to NULL. A NULL `state` or `*state` is ignored
-/// (FMI 2.0 2.1.8 / FMI 3.0 2.2.6.4: "If a null pointer is provided, the call is ignored");
+/// (FMI 2.0 2.1.8, FMI 3.0 "Getting and Setting the Complete FMU State": "If a null pointer is provided, the call is ignored");
 /// a pointer that is not one of this instance's live states is refused untouched.
 ///
 /// # Safety

@@ -1,7 +1,8 @@
 //! The instance behind an `fmi2Component` / `fmi3Instance`: the model value plus the layer's
 //! own state (FMI state, time, logging), the logging sink, and the one dispatcher
 //! ([`call`]) every entry point goes through: NULL check, API check, state-machine check,
-//! `catch_unwind`, and the transition to Error/Fatal on failure.
+//! `catch_unwind`, and the transition to the error state on failure (FMI 2.0 Error, FMI 3.0
+//! Terminated). The decisions behind the checks are in `CONFORMANCE.md`.
 
 use std::ffi::{c_void, CStr, CString};
 use std::fmt;
@@ -361,8 +362,8 @@ impl Access for Fmi3Boolean {
 
 /// Checks a value before it is stored. A non-finite number, or an enumeration value that is no
 /// item, is an illegal argument: Error. A violation of a declared `min`/`max` is Discard
-/// (nothing is stored, the instance stays as it was): FMI 3.0 2.2.4 names "handling of
-/// min/max violation" as the example for fmi3Discard, and FMI 2.0 2.2.7 says "On a fixed or
+/// (nothing is stored, the instance stays as it was): FMI 3.0 (status codes, fmi3Discard) names "handling of
+/// min/max violation" as the example for fmi3Discard, and FMI 2.0 (TypeDefinitions, min/max) says "On a fixed or
 /// tunable parameter fmi2Status = fmi2Discard is returned" and for an input "the FMU
 /// decides"; we answer Discard for both.
 fn check_value(var: &Variable, value: Value) -> Outcome {
@@ -805,7 +806,7 @@ unsafe fn instance_mut<'a, M: Model>(ptr: *mut c_void) -> Option<&'a mut Instanc
 /// A panic in the body is caught and answered with Error (logged under `logStatusError`),
 /// not Fatal: it is confined to this instance (its model value is replaced by reset or
 /// set-FMU-state, the only ways on from the error state), while Fatal would forbid the host
-/// every further call to every instance (FMI 3.0 2.2.4: "The importer must not call any
+/// every further call to every instance (FMI 3.0, fmi3Fatal: "The importer must not call any
 /// other function for any instance of the FMU").
 ///
 /// # Safety

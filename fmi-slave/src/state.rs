@@ -24,9 +24,11 @@ pub enum State {
     StepMode = 4,
     /// After terminate.
     Terminated = 8,
-    /// After a call returned Error: only free, reset, set-FMU-state (and inspection).
+    /// FMI 2.0 only, after a call returned Error: free, reset, set-FMU-state, inspection and
+    /// get-FMU-state. (FMI 3.0 enters Terminated instead.)
     Error = 16,
-    /// After a call returned Fatal: only free.
+    /// After a call returned Fatal: only free. (Never entered: the layer does not return
+    /// Fatal; kept so that the masks say what the standard says.)
     Fatal = 32,
 }
 
