@@ -155,7 +155,7 @@ def test_calculated_parameters_and_outputs_cannot_be_set(version, model, name, n
 )
 @pytest.mark.parametrize("version", VERSIONS)
 def test_value_outside_min_max(version, model, name, value, new_sim):
-    """Discard (FMI 3.0 names min/max violations as its example for Discard; FMI 2.0 2.2.7:
+    """Discard (FMI 3.0 names min/max violations as its example for Discard; FMI 2.0 TypeDefinitions:
     Discard on a parameter): nothing is stored and the instance goes on."""
     sim = new_sim(model, version)  # parameters may be set right after instantiation
     expect_error(sim, f"set {name} = {value}", lambda: sim.set(**{name: value}), words=[name, "outside the range"],
