@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{6355782d-f058-e386-d506-c62958cd25f0}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{68465ac6-32db-dcee-da93-aa256f00e110}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -93,10 +93,10 @@
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="5"/>
-      <Unknown index="6"/>
-      <Unknown index="7"/>
-      <Unknown index="8"/>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="5"/>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeSensing" instantiationToken="{b8f957a6-1e88-22e6-4557-b167b0dc8d0d}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeSensing" instantiationToken="{f47396f4-9bbb-5b09-7d62-42b44f7a60d5}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -46,10 +46,10 @@
     <Boolean name="noise" valueReference="29" description="Noise on (true) or exact readings (false)" causality="parameter" variability="fixed" start="true"/>
   </ModelVariables>
   <ModelStructure>
-    <Output valueReference="4"/>
-    <Output valueReference="5"/>
-    <Output valueReference="6"/>
-    <Output valueReference="7"/>
+    <Output valueReference="4" dependencies=""/>
+    <Output valueReference="5" dependencies=""/>
+    <Output valueReference="6" dependencies=""/>
+    <Output valueReference="7" dependencies=""/>
     <InitialUnknown valueReference="4"/>
     <InitialUnknown valueReference="5"/>
     <InitialUnknown valueReference="6"/>
