@@ -545,10 +545,10 @@ impl FmuSet {
     /// Imports the three archives and checks their variables.
     pub fn load(plant: &Path, reference: &Path, sensing: &Path) -> Result<Self> {
         let p = Model::load(plant)?;
-        let r = Model::load(reference)?;
-        let s = Model::load(sensing)?;
         let plant_vars = PlantVars::map(&p.desc, &p.label())?;
+        let r = Model::load(reference)?;
         let reference_vars = ReferenceVars::map(&r.desc, &r.label())?;
+        let s = Model::load(sensing)?;
         let sensing_vars = SensingVars::map(&s.desc, &s.label())?;
         Ok(FmuSet(Arc::new(SetInner {
             plant: p,

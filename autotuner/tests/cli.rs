@@ -17,6 +17,7 @@ use std::process::Command;
 const BIN: &str = env!("CARGO_BIN_EXE_autotuner");
 const PLANT: &str = "QuadrotorPlant.fmu";
 const REFERENCE: &str = "LandingReference.fmu";
+const SENSING: &str = "AltitudeSensing.fmu";
 
 /// One finished run of the binary.
 struct Run {
@@ -283,6 +284,7 @@ fn fmu_case(root: &Path, name: &str, real: &Path, plant: Option<&[u8]>) -> PathB
     let d = root.join(name);
     fs::create_dir_all(&d).expect("case dir");
     fs::copy(real.join(REFERENCE), d.join(REFERENCE)).expect("copy reference");
+    fs::copy(real.join(SENSING), d.join(SENSING)).expect("copy sensing");
     match plant {
         Some(bytes) => fs::write(d.join(PLANT), bytes).expect("write plant"),
         None => fs::copy(real.join(PLANT), d.join(PLANT)).map(drop).expect("copy plant"),
