@@ -215,6 +215,11 @@ pub struct TuneArgs {
     /// Kd bounds LO,HI [N s/m].
     #[arg(long, default_value = "0.01,5", value_parser = parse_interval)]
     pub kd_bounds: (f64, f64),
+    /// Search space: pid (Kp, Kd in --kp-bounds x --kd-bounds) or px4 (MPC_Z_P in [0, 1.5] x
+    /// MPC_Z_VEL_P_ACC in [2, 15], PX4's documented ranges: the PX4 export is in range by
+    /// construction; --kp-bounds and --kd-bounds do not apply).
+    #[arg(long, value_enum, default_value_t = GainSpaceArg::Pid)]
+    pub gain_space: GainSpaceArg,
     /// Tune Ki too (else it is fixed at --ki).
     #[arg(long)]
     pub tune_ki: bool,
@@ -245,6 +250,15 @@ pub struct TuneArgs {
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The tuner's search space.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum GainSpaceArg {
+    /// Kp and Kd of eq 60.
+    Pid,
+    /// PX4's MPC_Z_P and MPC_Z_VEL_P_ACC, within their documented ranges.
+    Px4,
 }
 
 /// Arguments of `simulate`.

@@ -3,7 +3,7 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
+    GainSpaceArg, ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
 };
 use crate::Failure;
 use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
@@ -278,14 +278,20 @@ fn watch(
 /// value outside it, which the user should know before flashing the gains.
 fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
     let b = &opts.bounds;
-    let mut gains = vec![("Kp", "kp-bounds", g.kp, b.kp), ("Kd", "kd-bounds", g.kd, b.kd)];
+    let mut gains = match &opts.px4 {
+        None => vec![("Kp", "kp-bounds", g.kp, b.kp), ("Kd", "kd-bounds", g.kd, b.kd)],
+        Some(p) => vec![
+            ("MPC_Z_P", "gain-space px4", g.kp / g.kd, p.z_p),
+            ("MPC_Z_VEL_P_ACC", "gain-space px4", g.kd / p.mass, p.vel_p_acc),
+        ],
+    };
     if opts.tune_ki {
         gains.push(("Ki", "ki-bounds", g.ki, b.ki));
     }
     gains
         .into_iter()
         .filter_map(|(name, flag, x, i)| {
-            let near = |y: f64| (x - y).abs() <= 1e-9 * y.abs().max(1e-12);
+            let near = |y: f64| (x - y).abs() <= 1e-9 * y.abs().max(1.0);
             let side = if near(i.hi) {
                 "upper"
             } else if near(i.lo) {
@@ -316,6 +322,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             kd: interval("kd-bounds", a.kd_bounds)?,
             ki: interval("ki-bounds", a.ki_bounds)?,
         },
+        px4: (a.gain_space == GainSpaceArg::Px4).then(|| tune::Px4Space::documented(base.vehicle.mass)),
         tune_ki: a.tune_ki,
         ki: a.ki,
         starts: a.starts,

@@ -276,7 +276,9 @@ pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>)
         ("MPC_Z_P", zp, MPC_Z_P_RANGE),
         ("MPC_Z_VEL_P_ACC", vp, MPC_Z_VEL_P_ACC_RANGE),
     ] {
-        if !(v.is_finite() && v >= lo && v <= hi) {
+        // 1e-9 relative slack: a gain tuned on the PX4 box's face maps back with round-off.
+        let slack = 1e-9 * hi;
+        if !(v.is_finite() && v >= lo - slack && v <= hi + slack) {
             warnings.push(format!(
                 "{}: {name} = {v:.6} is outside PX4's documented range [{lo}, {hi}]",
                 row.profile

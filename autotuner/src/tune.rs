@@ -119,6 +119,33 @@ impl Default for Bounds {
     }
 }
 
+/// PX4's altitude parameters as the search space: the gains are
+/// `Kp = m MPC_Z_VEL_P_ACC MPC_Z_P`, `Kd = m MPC_Z_VEL_P_ACC` (the mapping of
+/// [`crate::export`]), so every candidate, the optimum included, exports into PX4's documented
+/// ranges.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Px4Space {
+    /// Vehicle mass m [kg].
+    pub mass: f64,
+    /// MPC_Z_P [1/s] (PX4's documented range, [0, 1.5]: searched linearly).
+    pub z_p: Interval,
+    /// MPC_Z_VEL_P_ACC [(m/s^2)/(m/s)] (PX4's documented range, [2, 15]: searched on a log scale).
+    pub vel_p_acc: Interval,
+}
+
+impl Px4Space {
+    /// PX4's documented ranges for a vehicle of `mass` [kg].
+    pub fn documented(mass: f64) -> Self {
+        let (zl, zh) = crate::export::MPC_Z_P_RANGE;
+        let (vl, vh) = crate::export::MPC_Z_VEL_P_ACC_RANGE;
+        Px4Space {
+            mass,
+            z_p: Interval { lo: zl, hi: zh },
+            vel_p_acc: Interval { lo: vl, hi: vh },
+        }
+    }
+}
+
 /// The optimiser.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -158,6 +185,8 @@ pub struct TuneOptions {
     pub method: Method,
     /// The box.
     pub bounds: Bounds,
+    /// Search PX4's (MPC_Z_P, MPC_Z_VEL_P_ACC) box instead of `bounds`' Kp and Kd.
+    pub px4: Option<Px4Space>,
     /// Search Ki too (else Ki is fixed at `ki`).
     pub tune_ki: bool,
     /// The fixed Ki [N/(m s)] when `tune_ki` is off (the paper's 0.01).
@@ -179,6 +208,7 @@ impl Default for TuneOptions {
         TuneOptions {
             method: Method::NelderMead,
             bounds: Bounds::default(),
+            px4: None,
             tune_ki: false,
             ki: PAPER_KI,
             starts: 8,
@@ -196,6 +226,13 @@ impl TuneOptions {
         self.bounds.kp.check("kp_bounds")?;
         self.bounds.kd.check("kd_bounds")?;
         self.bounds.ki.check("ki_bounds")?;
+        if let Some(p) = &self.px4 {
+            if !(p.mass.is_finite() && p.mass > 0.0) {
+                return Err(Error::invalid("mass", p.mass, "must be finite and > 0 kg"));
+            }
+            p.z_p.check("MPC_Z_P range")?;
+            p.vel_p_acc.check("MPC_Z_VEL_P_ACC range")?;
+        }
         if !(self.ki.is_finite() && self.ki >= 0.0) {
             return Err(Error::invalid("ki", self.ki, "must be finite and >= 0"));
         }
@@ -222,13 +259,24 @@ impl TuneOptions {
         }
     }
 
-    /// The gains at box coordinates s (Kp, Kd[, Ki]).
+    /// The gains at box coordinates s (Kp, Kd[, Ki]; or MPC_Z_P, MPC_Z_VEL_P_ACC[, Ki]).
     pub fn gains_at(&self, s: &[f64]) -> Gains {
         let b = &self.bounds;
-        Gains {
-            kp: b.kp.at(s[0]),
-            kd: b.kd.at(s[1]),
-            ki: if self.tune_ki { b.ki.at(s[2]) } else { self.ki },
+        let ki = if self.tune_ki { b.ki.at(s[2]) } else { self.ki };
+        match &self.px4 {
+            None => Gains {
+                kp: b.kp.at(s[0]),
+                kd: b.kd.at(s[1]),
+                ki,
+            },
+            Some(p) => {
+                let kd = p.mass * p.vel_p_acc.at(s[1]);
+                Gains {
+                    kp: kd * p.z_p.at(s[0]),
+                    kd,
+                    ki,
+                }
+            }
         }
     }
 }
@@ -542,6 +590,35 @@ mod tests {
         }
         let again = latin_hypercube(10, 3, &mut StdRng::seed_from_u64(7));
         assert_eq!(pts, again);
+    }
+
+    #[test]
+    fn px4_space_maps_into_px4s_documented_ranges() {
+        let m = 0.068;
+        let opts = TuneOptions {
+            px4: Some(Px4Space::documented(m)),
+            ..TuneOptions::default()
+        };
+        let (zl, zh) = crate::export::MPC_Z_P_RANGE;
+        let (vl, vh) = crate::export::MPC_Z_VEL_P_ACC_RANGE;
+        for s0 in [0.0, 0.3, 1.0] {
+            for s1 in [0.0, 0.5, 1.0] {
+                let g = opts.gains_at(&[s0, s1]);
+                let (zp, vp) = crate::export::px4_parameters(&g, m);
+                assert!(zp >= zl - 1e-12 && zp <= zh * (1.0 + 1e-12), "{zp}");
+                assert!(vp >= vl * (1.0 - 1e-12) && vp <= vh * (1.0 + 1e-12), "{vp}");
+            }
+        }
+        let corner = opts.gains_at(&[1.0, 1.0]);
+        assert!((corner.kd - m * vh).abs() < 1e-12 && (corner.kp - m * vh * zh).abs() < 1e-12);
+        let bad = TuneOptions {
+            px4: Some(Px4Space {
+                mass: -1.0,
+                ..Px4Space::documented(m)
+            }),
+            ..TuneOptions::default()
+        };
+        assert!(bad.validate().unwrap_err().to_string().contains("mass"));
     }
 
     #[test]

@@ -825,3 +825,38 @@ fn tune_through_the_fmus_gives_the_same_gains_on_one_or_two_threads() {
     };
     assert_eq!(gains("1"), gains("2"));
 }
+
+#[test]
+fn tune_in_px4_space_writes_px4_parameters_in_range() {
+    let root = scratch();
+    let out = root.path().join("gains");
+    let r = run(&[
+        "tune",
+        "--backend",
+        "native",
+        "--gain-space",
+        "px4",
+        "--profile",
+        "minimum_energy",
+        "--starts",
+        "2",
+        "--max-iters",
+        "30",
+        "--quiet",
+        "--out",
+        utf8(&out),
+    ]);
+    assert_ok(&r);
+    assert!(!r.stderr.contains("warning"), "{}", r.stderr);
+    let params = fs::read_to_string(out.join("gains_minimum_energy.params")).expect("params");
+    let value = |name: &str| -> f64 {
+        params
+            .lines()
+            .find(|l| l.split('\t').nth(2) == Some(name))
+            .and_then(|l| l.split('\t').nth(3))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{name} in\n{params}"))
+    };
+    assert!((0.0..=1.5).contains(&value("MPC_Z_P")));
+    assert!((2.0..=15.0).contains(&value("MPC_Z_VEL_P_ACC")));
+}
