@@ -244,6 +244,13 @@ pub struct TuneArgs {
     /// Write gains.json, gains.csv, gains.md, gains.h and PX4 .params files here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
+    /// Tune on a scenario set (the plant's mass, battery sag, motor lag, sensor noise drawn from
+    /// ranges) instead of the nominal scenario, then score robust and nominal gains on fresh
+    /// scenarios.
+    #[arg(long)]
+    pub robust: bool,
+    #[command(flatten)]
+    pub set: ScenarioSetArgs,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -259,6 +266,66 @@ pub enum GainSpaceArg {
     Pid,
     /// PX4's MPC_Z_P and MPC_Z_VEL_P_ACC, within their documented ranges.
     Px4,
+}
+
+/// The scenario set of `tune --robust` and `schedule --robust`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ScenarioSetArgs {
+    /// Draws of the set (Latin hypercube) or levels per range (grid).
+    #[arg(long, default_value_t = 16)]
+    pub scenarios: usize,
+    /// How the draws are placed.
+    #[arg(long, value_enum, default_value_t = SamplingArg::Lhs)]
+    pub sampling: SamplingArg,
+    /// Seed of the Latin hypercube.
+    #[arg(long, default_value_t = 7)]
+    pub scenario_seed: u64,
+    /// Ranges from a TOML (.toml) or JSON file: mass, omega_max, tau_motor, sonar_noise,
+    /// accel_noise, each [lo, hi]; the flags below override none of it.
+    #[arg(long)]
+    pub scenario_file: Option<std::path::PathBuf>,
+    /// Relative change of the plant's mass LO,HI (a payload).
+    #[arg(long, default_value = "-0.1,0.1", value_parser = parse_interval)]
+    pub mass_range: (f64, f64),
+    /// Relative change of the plant's omega_max LO,HI (battery sag).
+    #[arg(long, default_value = "-0.15,0", value_parser = parse_interval)]
+    pub omega_max_range: (f64, f64),
+    /// The plant's motor time constant LO,HI [s].
+    #[arg(long, default_value = "0,0.03", value_parser = parse_interval)]
+    pub tau_range: (f64, f64),
+    /// Sonar noise standard deviation LO,HI [m].
+    #[arg(long, default_value = "0.01,0.03", value_parser = parse_interval)]
+    pub sonar_noise_range: (f64, f64),
+    /// Accelerometer noise standard deviation LO,HI [m/s^2].
+    #[arg(long, default_value = "0.2,0.35", value_parser = parse_interval)]
+    pub accel_noise_range: (f64, f64),
+    /// Worst-case measure: cvar (mean of the worst --cvar-alpha share) or max.
+    #[arg(long, value_enum, default_value_t = WorstArg::Cvar)]
+    pub worst: WorstArg,
+    /// The CVaR's share of worst runs, in (0, 1].
+    #[arg(long, default_value_t = 0.25)]
+    pub cvar_alpha: f64,
+    /// Weight of the worst case: cost = (mean + W worst) / (1 + W).
+    #[arg(long, default_value_t = 1.0)]
+    pub worst_weight: f64,
+}
+
+/// Placement of a scenario set's draws.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SamplingArg {
+    /// Latin hypercube.
+    Lhs,
+    /// Full grid.
+    Grid,
+}
+
+/// Worst-case measure.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum WorstArg {
+    /// Conditional value at risk.
+    Cvar,
+    /// Maximum.
+    Max,
 }
 
 /// Arguments of `simulate`.

@@ -3,7 +3,7 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
+    GainSpaceArg, SamplingArg, ScenarioArgs, ScenarioSetArgs, SensingArg, SimulateArgs, TuneArgs, WorstArg,
 };
 use crate::Failure;
 use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
@@ -11,8 +11,10 @@ use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
 use autotuner::fmu::FmuBackend;
 use autotuner::fmu::FmuSet;
-use autotuner::objective::{BackendSpec, Evaluation, Evaluator};
+use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
+use autotuner::robust;
 use autotuner::scenario::Scenario;
+use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, TuneOptions, TuneResult};
 use autotuner::{bench, bundle, plot};
@@ -333,19 +335,57 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     };
     opts.validate().map_err(fail)?;
     let progress = !a.quiet && std::io::stderr().is_terminal();
+    let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
     let backend = backend(&a.backend, a.quiet)?;
-    let table = tune::tune_profiles_with(&base, &kinds, &backend, &opts, |i, ev, search| {
-        if !progress {
-            return search();
+    let n_kinds = kinds.len();
+    let watched = |what: &'static str| {
+        move |i: usize, ev: &Evaluator, search: &dyn Fn() -> autotuner::error::Result<TuneResult>| {
+            if !progress {
+                return search();
+            }
+            let label = format!("[{}/{n_kinds}] {} ({what})", i + 1, ev.scenario().profile);
+            watch(&label, ev, search)
         }
-        let label = format!("[{}/{}] {}", i + 1, kinds.len(), ev.scenario().profile);
-        watch(&label, ev, search)
-    })
-    .map_err(fail)?;
+    };
+    let nominal = tune::tune_profiles_with(&base, &kinds, &backend, &opts, watched("nominal")).map_err(fail)?;
+    let table = match &robust {
+        None => nominal,
+        Some((set, aggregate)) => {
+            let over = |s: Scenario, set: &ScenarioSet| {
+                let runs = set.runs(&s)?;
+                Evaluator::over(s, runs, *aggregate, backend.clone())
+            };
+            let mut table =
+                tune::tune_profiles_over(&base, &kinds, &opts, |s| over(s, set), watched("robust")).map_err(fail)?;
+            let held_out = set.held_out();
+            let mut rows = Vec::new();
+            for (n, r) in nominal.profiles.iter().zip(&table.profiles) {
+                let s = scenario(r.profile, &a.scenario)?;
+                let held = over(s.clone(), &held_out).map_err(fail)?;
+                let nominal_ev = Evaluator::new(s, backend.clone()).map_err(fail)?;
+                rows.push(robust::Comparison {
+                    profile: r.profile,
+                    nominal: robust::score(&held, &nominal_ev, &n.gains).map_err(fail)?,
+                    robust: robust::score(&held, &nominal_ev, &r.gains).map_err(fail)?,
+                });
+            }
+            table.validation = Some(export::Validation {
+                held_out_runs: held_out.runs(&base).map_err(fail)?.len(),
+                set: *set,
+                aggregate: *aggregate,
+                comparisons: rows,
+            });
+            table
+        }
+    };
     if a.json {
         println!("{}", export::to_json(&table).map_err(fail)?);
     } else {
         print!("{}", format_table(&table));
+        if let Some(v) = &table.validation {
+            println!();
+            print!("{}", robust::format_table(&v.comparisons, v.held_out_runs));
+        }
     }
     for r in &table.profiles {
         for note in bound_notes(&r.gains, &opts) {
@@ -364,6 +404,51 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// The scenario set and its aggregate from the flags (or the ranges from `--scenario-file`).
+pub fn scenario_set(a: &ScenarioSetArgs) -> Result<(ScenarioSet, Aggregate), Failure> {
+    let ranges = match &a.scenario_file {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Failure::Usage(format!("--scenario-file {}: {e}", path.display())))?;
+            let toml_format = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+            Ranges::parse(&text, toml_format)
+                .map_err(|e| Failure::Usage(format!("--scenario-file {}: {e}", path.display())))?
+        }
+        None => {
+            let pair = |(lo, hi): (f64, f64)| [lo, hi];
+            let r = Ranges {
+                mass: pair(a.mass_range),
+                omega_max: pair(a.omega_max_range),
+                tau_motor: pair(a.tau_range),
+                sonar_noise: pair(a.sonar_noise_range),
+                accel_noise: pair(a.accel_noise_range),
+            };
+            r.validate().map_err(fail)?;
+            r
+        }
+    };
+    let set = ScenarioSet {
+        ranges,
+        samples: a.scenarios,
+        sampling: match a.sampling {
+            SamplingArg::Lhs => Sampling::LatinHypercube,
+            SamplingArg::Grid => Sampling::Grid,
+        },
+        seed: a.scenario_seed,
+        ..ScenarioSet::default_for_tuning()
+    };
+    let aggregate = Aggregate {
+        worst: match a.worst {
+            WorstArg::Cvar => WorstCase::Cvar(a.cvar_alpha),
+            WorstArg::Max => WorstCase::Max,
+        },
+        weight: a.worst_weight,
+    };
+    aggregate.validate().map_err(fail)?;
+    set.runs(&Scenario::paper(ProfileKind::MinimumEnergy)).map_err(fail)?;
+    Ok((set, aggregate))
 }
 
 /// `simulate`.

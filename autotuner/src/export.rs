@@ -97,6 +97,22 @@ pub struct GainTable {
     pub mass_kg: f64,
     /// One row per profile.
     pub profiles: Vec<ProfileGains>,
+    /// Robust tuning only: the scenario set and the held-out validation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation: Option<Validation>,
+}
+
+/// How robust tuning was done and how its gains fared on scenarios it never saw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Validation {
+    /// The scenario set tuned on.
+    pub set: crate::scenario_set::ScenarioSet,
+    /// How its run costs were combined.
+    pub aggregate: crate::objective::Aggregate,
+    /// Held-out scenarios per profile.
+    pub held_out_runs: usize,
+    /// Robust against nominal gains, per profile.
+    pub comparisons: Vec<crate::robust::Comparison>,
 }
 
 impl GainTable {
@@ -116,6 +132,7 @@ impl GainTable {
             backend,
             mass_kg,
             profiles,
+            validation: None,
         }
     }
 }

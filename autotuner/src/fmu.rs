@@ -292,7 +292,6 @@ struct PlantVars {
     on_ground: Var,
     z0: Var,
     vz0: Var,
-    t_max: Var,
     vehicle: VehicleVars,
 }
 
@@ -325,7 +324,6 @@ impl PlantVars {
             on_ground: v[9],
             z0: v[10],
             vz0: v[11],
-            t_max: v[12],
             vehicle: VehicleVars::map(desc, fmu)?,
         })
     }
@@ -892,7 +890,7 @@ impl Backend for FmuBackend {
         }
         self.used = true;
         let (pv, rv) = (self.pv, self.rv);
-        Self::set_vehicle(&mut self.plant, &pv.vehicle, &s.vehicle)?;
+        Self::set_vehicle(&mut self.plant, &pv.vehicle, &s.plant_vehicle())?;
         self.plant.set_real(pv.z0, s.h_start)?;
         self.plant.set_real(pv.vz0, 0.0)?;
         self.plant.set_real(pv.thrust_cmd, s.vehicle.hover_thrust())?;
@@ -908,8 +906,6 @@ impl Backend for FmuBackend {
         self.reference.initialize(None)?;
         let mut d = [0.0];
         self.reference.get_reals(&[rv.duration.vr], &mut d)?;
-        let mut tm = [0.0];
-        self.plant.get_reals(&[pv.t_max.vr], &mut tm)?;
         let plant = self.read_plant()?;
         let sensing = match s.sensing {
             SensingMode::Realistic => {
@@ -927,7 +923,6 @@ impl Backend for FmuBackend {
             plant,
             sensing,
             duration: d[0],
-            t_max: tm[0],
         })
     }
 

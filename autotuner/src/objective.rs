@@ -3,8 +3,14 @@
 //! ```text
 //! cost(run) = metric + UNDERSHOOT_WEIGHT * max(undershoot - tolerance, 0)
 //!           + effort_weight * effort + chatter_weight * (chatter / (m g))^2
-//! cost      = mean of cost(run) over the scenario's noise seeds
+//! cost      = (mean + w * worst) / (1 + w)   over the evaluation's runs
 //! ```
+//!
+//! An evaluation's runs are the scenario's noise seeds ([`Evaluator::new`]) or a scenario set's
+//! draws, each with its own seed ([`Evaluator::over`]); `worst` is their largest cost or the
+//! CVaR (the mean of the worst share), `w` its weight ([`Aggregate`]; w = 0: the mean). The runs
+//! are evaluated in parallel (rayon; each thread with its own FMU instances) and summed in their
+//! order, so the cost does not depend on the thread count.
 //!
 //! (`effort_weight` is 0 unless the scenario sets it; see [`Scenario::effort_weight`].)
 //!
@@ -35,6 +41,7 @@ use crate::fmu::FmuSet;
 use crate::scenario::Scenario;
 use crate::sim::{simulate_seed, Backend, BackendInfo, Metrics, NativeBackend, Run};
 use landing::Profile;
+use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -77,6 +84,76 @@ pub enum BackendSpec {
     Fmu(FmuSet),
 }
 
+/// One closed-loop run of an evaluation: a scenario and the seed of its noise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// The scenario (its plant and sensing chain may differ from the nominal one).
+    pub scenario: Scenario,
+    /// The noise seed.
+    pub seed: u64,
+}
+
+/// The worst-case measure of an evaluation's run costs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorstCase {
+    /// The largest cost.
+    Max,
+    /// Conditional value at risk: the mean of the worst `alpha` share of the costs (at least
+    /// one), alpha in (0, 1].
+    Cvar(f64),
+}
+
+/// How an evaluation's run costs become one: `(mean + weight * worst) / (1 + weight)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Aggregate {
+    /// The worst-case measure.
+    pub worst: WorstCase,
+    /// Its weight (0: the mean alone).
+    pub weight: f64,
+}
+
+impl Aggregate {
+    /// The mean alone (the nominal evaluation over noise seeds).
+    pub const MEAN: Aggregate = Aggregate {
+        worst: WorstCase::Max,
+        weight: 0.0,
+    };
+
+    /// Checks alpha and the weight.
+    pub fn validate(&self) -> Result<()> {
+        if let WorstCase::Cvar(a) = self.worst {
+            if !(a.is_finite() && a > 0.0 && a <= 1.0) {
+                return Err(crate::error::Error::invalid("cvar_alpha", a, "must be in (0, 1]"));
+            }
+        }
+        crate::error::check_range("worst_weight", self.weight, 0.0, 1e6, "")?;
+        Ok(())
+    }
+
+    /// The worst-case measure of `costs` (in run order; not empty).
+    pub fn worst_of(&self, costs: &[f64]) -> f64 {
+        match self.worst {
+            WorstCase::Max => costs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            WorstCase::Cvar(alpha) => {
+                let mut sorted = costs.to_vec();
+                sorted.sort_by(|a, b| b.total_cmp(a));
+                let k = ((alpha * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+                sorted[..k].iter().sum::<f64>() / k as f64
+            }
+        }
+    }
+
+    /// The cost of an evaluation whose runs cost `costs` (in run order; not empty).
+    pub fn combine(&self, costs: &[f64]) -> f64 {
+        let mean = costs.iter().sum::<f64>() / costs.len() as f64;
+        if self.weight == 0.0 {
+            return mean;
+        }
+        (mean + self.weight * self.worst_of(costs)) / (1.0 + self.weight)
+    }
+}
+
 /// One scored set of gains.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evaluation {
@@ -91,27 +168,70 @@ pub struct Evaluation {
     pub error: Option<String>,
 }
 
-/// A validated scenario bound to a backend: gains in, cost out. `Sync`: evaluate from many
-/// threads at once.
+/// A validated scenario (and its runs) bound to a backend: gains in, cost out. `Sync`:
+/// evaluate from many threads at once.
 #[derive(Debug)]
 pub struct Evaluator {
     scenario: Scenario,
+    runs: Vec<RunSpec>,
+    aggregate: Aggregate,
     backend: BackendSpec,
     profile: Arc<dyn Profile>,
     evaluations: AtomicU64,
 }
 
 impl Evaluator {
-    /// Validates `scenario` (every field, and that its profile can be built).
+    /// Validates `scenario` (every field, and that its profile can be built); its runs are its
+    /// noise seeds, their costs averaged.
     pub fn new(scenario: Scenario, backend: BackendSpec) -> Result<Self> {
-        scenario.validate()?;
-        let profile = Arc::from(scenario.build_profile()?);
+        let runs = scenario
+            .seeds()
+            .map(|seed| RunSpec {
+                scenario: scenario.clone(),
+                seed,
+            })
+            .collect();
+        Self::over(scenario, runs, Aggregate::MEAN, backend)
+    }
+
+    /// An evaluator over explicit runs (a scenario set's draws), combined by `aggregate`.
+    /// `nominal` is the scenario for the records and the reference: every run must fly its
+    /// profile (the same nominal vehicle, profile and descent); they may differ in the plant
+    /// and the sensing chain.
+    pub fn over(nominal: Scenario, runs: Vec<RunSpec>, aggregate: Aggregate, backend: BackendSpec) -> Result<Self> {
+        nominal.validate()?;
+        aggregate.validate()?;
+        if runs.is_empty() {
+            return Err(crate::error::Error::invalid(
+                "runs",
+                0,
+                "an evaluation needs at least one run",
+            ));
+        }
+        for r in &runs {
+            r.scenario.validate()?;
+            if !crate::sim::same_reference(&r.scenario, &nominal) {
+                return Err(crate::error::Error::invalid(
+                    "runs",
+                    r.seed,
+                    "every run must fly the nominal scenario's reference",
+                ));
+            }
+        }
+        let profile = Arc::from(nominal.build_profile()?);
         Ok(Evaluator {
-            scenario,
+            scenario: nominal,
+            runs,
+            aggregate,
             backend,
             profile,
             evaluations: AtomicU64::new(0),
         })
+    }
+
+    /// The runs of one evaluation.
+    pub fn runs(&self) -> &[RunSpec] {
+        &self.runs
     }
 
     /// On the native backend.
@@ -142,15 +262,22 @@ impl Evaluator {
         self.evaluations.load(Ordering::Relaxed)
     }
 
-    /// One closed-loop run with the first noise seed.
+    /// One closed-loop run of the nominal scenario with its first noise seed.
     pub fn run(&self, gains: &Gains, record: bool) -> Result<Run> {
-        self.run_seed(gains, self.scenario.sensor.seed, record)
+        self.run_spec(
+            gains,
+            &RunSpec {
+                scenario: self.scenario.clone(),
+                seed: self.scenario.sensor.seed,
+            },
+            record,
+        )
     }
 
-    /// One closed-loop run with noise seed `seed`.
-    pub fn run_seed(&self, gains: &Gains, seed: u64, record: bool) -> Result<Run> {
+    /// One closed-loop run of `spec`.
+    pub fn run_spec(&self, gains: &Gains, spec: &RunSpec, record: bool) -> Result<Run> {
         self.evaluations.fetch_add(1, Ordering::Relaxed);
-        let s = &self.scenario;
+        let (s, seed) = (&spec.scenario, spec.seed);
         match &self.backend {
             BackendSpec::Native => {
                 let mut b = NativeBackend::with_profile(s, Arc::clone(&self.profile));
@@ -160,33 +287,50 @@ impl Evaluator {
         }
     }
 
-    /// The runs over every noise seed, scored: the mean cost, the aggregated metrics; the
-    /// first failure makes the whole evaluation fail.
+    /// Every run, in parallel: the cost and metrics of each, in run order; the first failure
+    /// (in run order) is the error, naming the run's seed.
+    pub fn run_costs(&self, gains: &Gains) -> std::result::Result<Vec<(f64, Metrics)>, String> {
+        let results: Vec<Result<Run>> = self
+            .runs
+            .par_iter()
+            .map(|spec| self.run_spec(gains, spec, false))
+            .collect();
+        self.runs
+            .iter()
+            .zip(results)
+            .map(|(spec, r)| match r {
+                Ok(run) => Ok((cost_of(&run.metrics, &spec.scenario), run.metrics)),
+                Err(e) => Err(format!("noise seed {}: {e}", spec.seed)),
+            })
+            .collect()
+    }
+
+    /// Every run scored: the combined cost and the aggregated metrics; a failed run makes the
+    /// whole evaluation fail.
     pub fn evaluate(&self, gains: &Gains) -> Evaluation {
-        let mut costs = 0.0;
-        let mut all = Vec::new();
-        for seed in self.scenario.seeds() {
-            match self.run_seed(gains, seed, false) {
-                Ok(run) => {
-                    costs += cost_of(&run.metrics, &self.scenario);
-                    all.push(run.metrics);
-                }
-                Err(e) => {
-                    return Evaluation {
-                        gains: *gains,
-                        cost: FAILED_COST,
-                        metrics: None,
-                        error: Some(format!("noise seed {seed}: {e}")),
-                    }
+        match self.run_costs(gains) {
+            Ok(runs) => {
+                let costs: Vec<f64> = runs.iter().map(|(c, _)| *c).collect();
+                let metrics: Vec<Metrics> = runs.into_iter().map(|(_, m)| m).collect();
+                Evaluation {
+                    gains: *gains,
+                    cost: self.aggregate.combine(&costs).min(FAILED_COST),
+                    metrics: Metrics::aggregate(&metrics),
+                    error: None,
                 }
             }
+            Err(e) => Evaluation {
+                gains: *gains,
+                cost: FAILED_COST,
+                metrics: None,
+                error: Some(e),
+            },
         }
-        Evaluation {
-            gains: *gains,
-            cost: (costs / all.len() as f64).min(FAILED_COST),
-            metrics: Metrics::aggregate(&all),
-            error: None,
-        }
+    }
+
+    /// How the runs' costs are combined.
+    pub fn aggregate(&self) -> &Aggregate {
+        &self.aggregate
     }
 
     /// The cost alone.

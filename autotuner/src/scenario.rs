@@ -108,8 +108,12 @@ impl FromStr for Metric {
 /// One tuning experiment.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// The vehicle (plant and profile).
+    /// The nominal vehicle: what the controller (hover thrust, thrust limit) and the reference
+    /// assume, and the plant unless `plant` says otherwise.
     pub vehicle: Vehicle,
+    /// The plant's actual vehicle when it differs from the nominal one (a payload, a sagging
+    /// battery, slower motors: the robust tuning's scenarios); None: the nominal vehicle.
+    pub plant: Option<Vehicle>,
     /// Which profile the reference flies.
     pub profile: ProfileKind,
     /// The profile's beta (None: the profile's default).
@@ -184,6 +188,7 @@ impl Scenario {
     pub fn ideal(profile: ProfileKind) -> Self {
         Scenario {
             vehicle: Vehicle::rolling_spider(),
+            plant: None,
             profile,
             beta: None,
             t_land: None,
@@ -230,6 +235,11 @@ impl Scenario {
         (0..n as u64).map(move |i| first.wrapping_add(i))
     }
 
+    /// The plant's vehicle.
+    pub fn plant_vehicle(&self) -> Vehicle {
+        self.plant.unwrap_or(self.vehicle)
+    }
+
     /// The vehicle the reference is planned for: the plant's, with omega_max lowered so that
     /// its T_max is `thrust_margin` x the plant's (what the altitude loop can deliver).
     pub fn reference_vehicle(&self) -> Vehicle {
@@ -243,6 +253,9 @@ impl Scenario {
     /// its allowed range.
     pub fn validate(&self) -> Result<()> {
         self.vehicle.validate()?;
+        if let Some(p) = &self.plant {
+            p.validate()?;
+        }
         check_range("h_end", self.h_end, 0.0, landing::profiles::MAX_ALTITUDE, "m")?;
         if !(self.h_start.is_finite()
             && self.h_start - self.h_end >= landing::profiles::MIN_HEIGHT
@@ -391,6 +404,9 @@ impl Scenario {
                     "outlier_max_m": c.outlier_max, "noise": c.noise,
                 })
             }),
+            "plant_vehicle": self.plant.map(|p| serde_json::json!({
+                "mass_kg": p.mass, "omega_max_rad_s": p.omega_max, "tau_motor_s": p.tau_motor,
+            })),
             "vehicle": {
                 "mass_kg": v.mass, "g_m_s2": v.g, "ct": v.ct, "cq": v.cq, "rho_kg_m3": v.rho,
                 "r_m": v.r, "omega_max_rad_s": v.omega_max, "omega_min_rad_s": v.omega_min,

@@ -77,8 +77,6 @@ pub struct Started {
     pub sensing: Option<SensingOutput>,
     /// The profile's duration [s] (the LandingReference's calculated `duration`).
     pub duration: f64,
-    /// The thrust limit T_max [N] (the QuadrotorPlant's calculated `T_max`).
-    pub t_max: f64,
 }
 
 /// Which FMU, for the records.
@@ -109,7 +107,8 @@ pub struct BackendInfo {
 pub trait Backend {
     /// What this is, for the records.
     fn info(&self) -> BackendInfo;
-    /// Initialises (or re-initialises) the parts for `scenario`: plant at `h_start` at rest,
+    /// Initialises (or re-initialises) the parts for `scenario`: plant
+    /// ([`Scenario::plant_vehicle`]) at `h_start` at rest,
     /// reference for its profile (planned for [`Scenario::reference_vehicle`]), and in the
     /// realistic loop the sensing chain with noise seed `seed`, started from the plant's
     /// initial outputs; returns their outputs at t = 0.
@@ -139,7 +138,7 @@ struct ProfileKey {
 impl ProfileKey {
     fn of(s: &Scenario) -> Self {
         ProfileKey {
-            vehicle: s.vehicle,
+            vehicle: s.reference_vehicle(),
             kind: s.profile,
             beta: s.beta,
             t_land: s.t_land,
@@ -148,6 +147,11 @@ impl ProfileKey {
             t_start: s.t_start,
         }
     }
+}
+
+/// Whether two scenarios fly the same reference (the native backend shares one profile).
+pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
+    ProfileKey::of(a) == ProfileKey::of(b)
 }
 
 /// The baseline backend: `landing::Plant`, a `landing` profile and `landing::Sensing`.
@@ -196,7 +200,7 @@ impl Backend for NativeBackend {
         if self.profile.as_ref().is_none_or(|(k, _)| *k != key) {
             self.profile = Some((key, Arc::from(scenario.build_profile()?)));
         }
-        let plant = landing::Plant::new(scenario.vehicle, scenario.h_start, 0.0)?;
+        let plant = landing::Plant::new(scenario.plant_vehicle(), scenario.h_start, 0.0)?;
         let out = plant.output();
         self.plant = Some(plant);
         self.sensing = match scenario.sensing {
@@ -210,7 +214,6 @@ impl Backend for NativeBackend {
             plant: out,
             sensing: self.sensing.as_ref().map(Sensing::output),
             duration: profile.duration(),
-            t_max: scenario.vehicle.thrust_max(),
         })
     }
 
@@ -369,6 +372,8 @@ pub struct Metrics {
     /// `rms((u_k - ff_k) - (u_{k-1} - ff_{k-1}))` with `u_{-1} - ff_{-1} = 0`, the jitter the
     /// measurement noise puts on the command (the feedforward's own steps are not chatter).
     pub chatter: f64,
+    /// Time the command sat on the controller's limits, 0 or thrust_margin x T_max [s].
+    pub saturation_time: f64,
     /// Length of the run [s].
     pub horizon: f64,
     /// Number of controller periods.
@@ -376,9 +381,10 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// The metrics of several runs of one scenario (one per noise seed) as one: the mean of the
-    /// integrals, energy, effort and chatter; the worst peak error, undershoot, settling and
-    /// landing time and touchdown speed (a time is None if any run lacks it). None for no runs.
+    /// The metrics of several runs (noise seeds, scenarios) as one: the mean of the integrals,
+    /// energy, effort and chatter; the worst peak error, undershoot, saturation time, settling
+    /// and landing time and touchdown speed (a time is None if any run lacks it). None for no
+    /// runs.
     pub fn aggregate(runs: &[Metrics]) -> Option<Metrics> {
         let first = *runs.first()?;
         let n = runs.len() as f64;
@@ -401,6 +407,7 @@ impl Metrics {
             energy: mean(|m| m.energy),
             effort: mean(|m| m.effort),
             chatter: mean(|m| m.chatter),
+            saturation_time: worst(|m| m.saturation_time),
             horizon: first.horizon,
             steps: first.steps,
         })
@@ -469,7 +476,15 @@ impl Scorer {
         self.touched |= p.on_ground;
     }
 
-    fn finish(self, last: &PlantOutput, horizon: f64, steps: usize, effort: f64, chatter: f64) -> Metrics {
+    fn finish(
+        self,
+        last: &PlantOutput,
+        horizon: f64,
+        steps: usize,
+        effort: f64,
+        chatter: f64,
+        saturated: f64,
+    ) -> Metrics {
         let any_nan = |v: f64| if v.is_finite() { v } else { f64::NAN };
         Metrics {
             ise: any_nan(self.integrals.ise),
@@ -483,6 +498,7 @@ impl Scorer {
             energy: last.energy,
             effort,
             chatter,
+            saturation_time: saturated,
             horizon,
             steps,
         }
@@ -529,7 +545,8 @@ pub fn simulate_seed(
     let horizon = scenario.horizon_for(started.duration);
     let steps = ((horizon / dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
     let v = &scenario.vehicle;
-    let u_max = scenario.thrust_margin * started.t_max;
+    // The controller knows the nominal vehicle, not the plant's payload or battery state.
+    let u_max = scenario.thrust_margin * v.thrust_max();
     let mut pid = Pid::new(*gains, scenario.controller, dt, v.hover_thrust(), u_max)?;
     let mut scorer = Scorer::new(scenario);
     let mut trace = record.then(|| Trace {
@@ -542,7 +559,7 @@ pub fn simulate_seed(
     let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
     let mut t = 0.0;
     let mut u = v.hover_thrust();
-    let (mut effort, mut chatter, mut feedback) = (0.0, 0.0, 0.0);
+    let (mut effort, mut chatter, mut feedback, mut saturated) = (0.0, 0.0, 0.0, 0.0);
     for _ in 0..steps {
         let seen = match &sensed {
             Some(s) => Measured {
@@ -585,6 +602,9 @@ pub fn simulate_seed(
         effort += (u - ff) * (u - ff) * dt;
         chatter += (u - ff - feedback) * (u - ff - feedback);
         feedback = u - ff;
+        if u <= 0.0 || u >= u_max {
+            saturated += dt;
+        }
         scorer.push(t, &r, &p);
         if let Some(tr) = trace.as_mut() {
             tr.push(t, &r, &p, &seen, u);
@@ -615,7 +635,7 @@ pub fn simulate_seed(
     }
     let chatter = (chatter / steps as f64).sqrt();
     Ok(Run {
-        metrics: scorer.finish(&p, t, steps, effort, chatter),
+        metrics: scorer.finish(&p, t, steps, effort, chatter, saturated),
         trace,
     })
 }

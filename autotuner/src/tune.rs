@@ -520,6 +520,19 @@ pub fn tune_profiles_with(
     kinds: &[ProfileKind],
     backend: &crate::objective::BackendSpec,
     opts: &TuneOptions,
+    around: impl FnMut(usize, &Evaluator, &dyn Fn() -> Result<TuneResult>) -> Result<TuneResult>,
+) -> Result<crate::export::GainTable> {
+    tune_profiles_over(base, kinds, opts, |s| Evaluator::new(s, backend.clone()), around)
+}
+
+/// [`tune_profiles_with`] with each profile's evaluator made by `make` from its scenario (a
+/// scenario set's evaluator for robust tuning); Table 2's gains and the Simulink defaults are
+/// scored by the same evaluator.
+pub fn tune_profiles_over(
+    base: &crate::scenario::Scenario,
+    kinds: &[ProfileKind],
+    opts: &TuneOptions,
+    make: impl Fn(crate::scenario::Scenario) -> Result<Evaluator>,
     mut around: impl FnMut(usize, &Evaluator, &dyn Fn() -> Result<TuneResult>) -> Result<TuneResult>,
 ) -> Result<crate::export::GainTable> {
     opts.validate()?;
@@ -533,7 +546,7 @@ pub fn tune_profiles_with(
             profile: kind,
             ..base.clone()
         };
-        let ev = Evaluator::new(scenario.clone(), backend.clone())?;
+        let ev = make(scenario.clone())?;
         let result = around(i, &ev, &|| tune(&ev, opts))?;
         let paper = paper_gains(kind).map(|g| ev.evaluate(&g));
         rows.push(crate::export::ProfileGains::new(
