@@ -31,6 +31,9 @@ pub enum Command {
     /// Tune the altitude controller for each profile (through the FMUs by default), print the
     /// tuned gains beside the paper's Table 2 gains in the same loop, and write gain tables.
     Tune(TuneArgs),
+    /// Tune each profile at a grid of start altitudes and write the gain schedule (JSON, CSV and
+    /// a C99 lookup), checking the interpolation at the midpoints against gains tuned there.
+    Schedule(ScheduleArgs),
     /// One closed-loop run with given gains: CSV time series and an SVG plot (Figure 13).
     Simulate(SimulateArgs),
     /// The metrics of given gains (default: the paper's Table 2 gains) on each profile.
@@ -266,6 +269,44 @@ pub enum GainSpaceArg {
     Pid,
     /// PX4's MPC_Z_P and MPC_Z_VEL_P_ACC, within their documented ranges.
     Px4,
+}
+
+/// Arguments of `schedule`.
+#[derive(Debug, clap::Args)]
+pub struct ScheduleArgs {
+    /// Profiles (repeatable; default: the three corrected ones).
+    #[arg(long = "profile")]
+    pub profiles: Vec<landing::ProfileKind>,
+    #[command(flatten)]
+    pub backend: BackendArgs,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Start altitudes LO,HI [m] (above h_end + 0.1 m; the paper's A1 grid is 0.5..5).
+    #[arg(long, default_value = "1,5", value_parser = parse_interval)]
+    pub altitudes: (f64, f64),
+    /// Spacing of the start altitudes [m].
+    #[arg(long, default_value_t = 1.0)]
+    pub alt_step: f64,
+    /// Nelder-Mead starts per altitude.
+    #[arg(long, default_value_t = 4)]
+    pub starts: usize,
+    /// Iterations per Nelder-Mead run.
+    #[arg(long, default_value_t = 100)]
+    pub max_iters: u64,
+    /// Seed of the start points.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Tune each altitude on the scenario set (slower: every candidate flies every draw).
+    #[arg(long)]
+    pub robust: bool,
+    #[command(flatten)]
+    pub set: ScenarioSetArgs,
+    /// Write schedule.json, schedule.csv and gains_schedule.h here.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// The scenario set of `tune --robust` and `schedule --robust`.

@@ -3,7 +3,8 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, SamplingArg, ScenarioArgs, ScenarioSetArgs, SensingArg, SimulateArgs, TuneArgs, WorstArg,
+    GainSpaceArg, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg, SimulateArgs, TuneArgs,
+    WorstArg,
 };
 use crate::Failure;
 use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
@@ -399,6 +400,78 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         }
         if !a.quiet {
             for p in &written.paths {
+                eprintln!("wrote {}", p.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `schedule`.
+pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
+    let kinds = profiles_or_default(&a.profiles);
+    let base = scenario(kinds[0], &a.scenario)?;
+    let grid = autotuner::schedule::altitudes(a.altitudes.0, a.altitudes.1, a.alt_step).map_err(fail)?;
+    for &k in &kinds {
+        for &h in &grid {
+            let mut a2 = a.scenario.clone();
+            a2.h_start = h;
+            scenario(k, &a2).map_err(|e| match e {
+                Failure::Usage(m) => Failure::Usage(format!("--altitudes: start altitude {h} m: {m}")),
+                other => other,
+            })?;
+        }
+    }
+    let opts = TuneOptions {
+        starts: a.starts,
+        max_iters: a.max_iters,
+        seed: a.seed,
+        ..TuneOptions::default()
+    };
+    opts.validate().map_err(fail)?;
+    let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
+    let backend = backend(&a.backend, a.quiet)?;
+    let make = |s: Scenario| -> autotuner::error::Result<Evaluator> {
+        match &robust {
+            None => Evaluator::new(s, backend.clone()),
+            Some((set, aggregate)) => {
+                let runs = set.runs(&s)?;
+                Evaluator::over(s, runs, *aggregate, backend.clone())
+            }
+        }
+    };
+    let mut schedules = Vec::new();
+    for k in kinds {
+        if !a.quiet {
+            eprintln!(
+                "schedule: tuning {k} at {} altitudes and {} midpoints ...",
+                grid.len(),
+                grid.len() - 1
+            );
+        }
+        schedules.push(autotuner::schedule::build(&base, k, &grid, &opts, &make).map_err(fail)?);
+    }
+    print!("{}", autotuner::schedule::format_report(&schedules));
+    if let Some(dir) = &a.out {
+        let tool = format!("autotuner {}", env!("CARGO_PKG_VERSION"));
+        let doc = serde_json::json!({
+            "tool": tool,
+            "scenario": base.to_json(),
+            "robust": robust.map(|(set, aggregate)| serde_json::json!({"set": set, "aggregate": aggregate})),
+            "schedules": schedules,
+        });
+        let files = vec![
+            (dir.join("schedule.json"), json(&doc)?),
+            (dir.join("schedule.csv"), autotuner::schedule::to_csv(&schedules)),
+            (
+                dir.join("gains_schedule.h"),
+                autotuner::schedule::to_c_header(&schedules, &tool),
+            ),
+        ];
+        std::fs::create_dir_all(dir).map_err(|e| Failure::Run(format!("{}: {e}", dir.display())))?;
+        export::write_atomic(&files).map_err(fail)?;
+        if !a.quiet {
+            for (p, _) in &files {
                 eprintln!("wrote {}", p.display());
             }
         }

@@ -1,5 +1,6 @@
 //! Gain tables for people and firmware: `gains.json`, `gains.csv`, `gains.md` (the paper's
-//! Table 2 layout), `gains.h` (C99) and one PX4 parameter file per profile.
+//! Table 2 layout), `gains.h` (C99), one PX4 and one ArduPilot parameter file per profile, and
+//! `gains_parrot.m` (MATLAB workspace variables for the Simulink Parrot model).
 //!
 //! Writes are atomic as a set: every file is written to a temporary file in the target
 //! directory first, and only when all of them are complete are they renamed into place; on an
@@ -15,6 +16,15 @@
 //! PX4's documented ranges, from `src/modules/mc_pos_control/mc_pos_control_params.c`
 //! (`@min`/`@max`): MPC_Z_P in [0.0, 1.5], MPC_Z_VEL_P_ACC in [2.0, 15.0]. Values outside are
 //! written anyway, with a warning (QGroundControl would clamp or refuse them).
+//!
+//! ArduPilot mapping. Copter's AC_PosControl is the same cascade: `PSC_POSZ_P` turns the
+//! altitude error into a climb rate [1/s], `PSC_VELZ_P` the climb-rate error into an
+//! acceleration [1/s], and the acceleration controller (`PSC_ACCZ_*`, in throttle units) tracks
+//! it; with the acceleration tracked, **PSC_POSZ_P = Kp / Kd** and **PSC_VELZ_P = Kd / m**, as for
+//! PX4. Documented ranges (`@Range` in AC_PosControl.cpp): PSC_POSZ_P in [1, 3], PSC_VELZ_P in
+//! [1, 8]. Ki has no exact counterpart (ArduPilot integrates the acceleration error) and is not
+//! exported; the acceleration loop's gains depend on the motors' throttle curve and are left
+//! to the vehicle's own tuning.
 
 use crate::controller::Gains;
 use crate::error::{Error, Result};
@@ -30,6 +40,25 @@ use std::path::{Path, PathBuf};
 pub const MPC_Z_P_RANGE: (f64, f64) = (0.0, 1.5);
 /// PX4's documented range of MPC_Z_VEL_P_ACC [(m/s^2)/(m/s)].
 pub const MPC_Z_VEL_P_ACC_RANGE: (f64, f64) = (2.0, 15.0);
+/// ArduPilot's documented range of PSC_POSZ_P [1/s].
+pub const PSC_POSZ_P_RANGE: (f64, f64) = (1.0, 3.0);
+/// ArduPilot's documented range of PSC_VELZ_P [1/s].
+pub const PSC_VELZ_P_RANGE: (f64, f64) = (1.0, 8.0);
+
+/// Warnings for the `values` (name, value, documented range) of `firmware` outside their ranges
+/// (with 1e-9 relative slack: a gain tuned on the PX4 box's face maps back with round-off).
+fn range_warnings(profile: ProfileKind, firmware: &str, values: &[(&str, f64, (f64, f64))]) -> Vec<String> {
+    values
+        .iter()
+        .filter(|(_, v, (lo, hi))| {
+            let slack = 1e-9 * hi;
+            !(v.is_finite() && *v >= lo - slack && *v <= hi + slack)
+        })
+        .map(|(name, v, (lo, hi))| {
+            format!("{profile}: {name} = {v:.6} is outside {firmware}'s documented range [{lo}, {hi}]")
+        })
+        .collect()
+}
 
 /// One profile's tuned gains with their evaluation, and Table 2's gains evaluated the same way.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -288,20 +317,14 @@ pub fn px4_parameters(g: &Gains, mass: f64) -> (f64, f64) {
 /// documented ranges.
 pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>) {
     let (zp, vp) = px4_parameters(&row.gains, t.mass_kg);
-    let mut warnings = Vec::new();
-    for (name, v, (lo, hi)) in [
-        ("MPC_Z_P", zp, MPC_Z_P_RANGE),
-        ("MPC_Z_VEL_P_ACC", vp, MPC_Z_VEL_P_ACC_RANGE),
-    ] {
-        // 1e-9 relative slack: a gain tuned on the PX4 box's face maps back with round-off.
-        let slack = 1e-9 * hi;
-        if !(v.is_finite() && v >= lo - slack && v <= hi + slack) {
-            warnings.push(format!(
-                "{}: {name} = {v:.6} is outside PX4's documented range [{lo}, {hi}]",
-                row.profile
-            ));
-        }
-    }
+    let warnings = range_warnings(
+        row.profile,
+        "PX4",
+        &[
+            ("MPC_Z_P", zp, MPC_Z_P_RANGE),
+            ("MPC_Z_VEL_P_ACC", vp, MPC_Z_VEL_P_ACC_RANGE),
+        ],
+    );
     let mut s = String::new();
     let _ = writeln!(s, "# Onboard parameters for Vehicle 1");
     let _ = writeln!(
@@ -314,6 +337,66 @@ pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>)
     let _ = writeln!(s, "1\t1\tMPC_Z_P\t{zp:.6}\t9");
     let _ = writeln!(s, "1\t1\tMPC_Z_VEL_P_ACC\t{vp:.6}\t9");
     (s, warnings)
+}
+
+/// An ArduPilot (Mission Planner) parameter file for one profile, and warnings for values
+/// outside ArduPilot's documented ranges.
+pub fn to_ardupilot_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>) {
+    let (pos, vel) = px4_parameters(&row.gains, t.mass_kg);
+    let warnings = range_warnings(
+        row.profile,
+        "ArduPilot",
+        &[
+            ("PSC_POSZ_P", pos, PSC_POSZ_P_RANGE),
+            ("PSC_VELZ_P", vel, PSC_VELZ_P_RANGE),
+        ],
+    );
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# ArduPilot Copter altitude loop for the {} profile, from Kp = {} N/m, Kd = {} N s/m, m = {} kg ({} {})",
+        row.profile, row.gains.kp, row.gains.kd, t.mass_kg, t.tool, t.tool_version
+    );
+    let _ = writeln!(
+        s,
+        "# PSC_POSZ_P = Kp/Kd, PSC_VELZ_P = Kd/m (Ki not exported; PSC_ACCZ_* left as tuned)"
+    );
+    let _ = writeln!(s, "PSC_POSZ_P,{pos:.6}");
+    let _ = writeln!(s, "PSC_VELZ_P,{vel:.6}");
+    (s, warnings)
+}
+
+/// `gains_parrot.m`: the gains as MATLAB workspace variables for the Simulink Parrot model
+/// (its altitude controller's P_z, D_z and the paper's integral gain I_z), one struct per
+/// profile and the first profile's gains loaded.
+pub fn to_matlab(t: &GainTable) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "% Altitude-controller gains for the Simulink Parrot Minidrone model, generated by {} {}.\n\
+         % thrust = P_z e + I_z int(e) + D_z de, e = z_ref - z, total thrust in N (eq 60; the model's\n\
+         % own loop is thrust = P_z e - D_z vz + m g, derivative on the measurement: the same gains when\n\
+         % the reference velocity is small). Run this script, then pick a profile:\n\
+         %   P_z = autotuner_gains.minimum_energy.P_z; ...",
+        t.tool, t.tool_version
+    );
+    let _ = writeln!(s, "autotuner_gains = struct();");
+    for r in &t.profiles {
+        let g = &r.gains;
+        let _ = writeln!(
+            s,
+            "autotuner_gains.{} = struct('P_z', {:?}, 'I_z', {:?}, 'D_z', {:?}, 'cost', {:?});",
+            r.profile, g.kp, g.ki, g.kd, r.evaluation.cost
+        );
+    }
+    if let Some(first) = t.profiles.first() {
+        let _ = writeln!(
+            s,
+            "P_z = autotuner_gains.{0}.P_z;\nI_z = autotuner_gains.{0}.I_z;\nD_z = autotuner_gains.{0}.D_z;",
+            first.profile
+        );
+    }
+    s
 }
 
 /// The files written and the warnings raised.
@@ -333,11 +416,15 @@ pub fn write_all(dir: &Path, t: &GainTable) -> Result<Written> {
         ("gains.csv".to_string(), to_csv(t)),
         ("gains.md".to_string(), to_markdown(t)),
         ("gains.h".to_string(), to_c_header(t)),
+        ("gains_parrot.m".to_string(), to_matlab(t)),
     ];
     let mut warnings = Vec::new();
     for r in &t.profiles {
         let (text, w) = to_px4_params(t, r);
         files.push((format!("gains_{}.params", r.profile), text));
+        warnings.extend(w);
+        let (text, w) = to_ardupilot_params(t, r);
+        files.push((format!("gains_{}_ardupilot.parm", r.profile), text));
         warnings.extend(w);
     }
     let files: Vec<(PathBuf, String)> = files.into_iter().map(|(n, c)| (dir.join(n), c)).collect();
@@ -412,6 +499,7 @@ mod tests {
             energy: 12.0,
             effort: 0.1,
             chatter: 0.001,
+            saturation_time: 0.0,
             horizon: 5.0,
             steps: 1000,
         };
@@ -514,10 +602,43 @@ mod tests {
     }
 
     #[test]
+    fn ardupilot_and_matlab_exports() {
+        let t = table();
+        let (text, warnings) = to_ardupilot_params(&t, &t.profiles[1]);
+        let value = |name: &str| -> f64 {
+            text.lines()
+                .find_map(|l| l.strip_prefix(&format!("{name},")))
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("{name} in {text}"))
+        };
+        let g = &t.profiles[1].gains;
+        assert!((value("PSC_POSZ_P") - g.kp / g.kd).abs() < 1e-6);
+        assert!((value("PSC_VELZ_P") - g.kd / t.mass_kg).abs() < 1e-6);
+        // Table 2's minimum-energy gains: Kp/Kd = 17.2 is far above PSC_POSZ_P's 3.
+        assert!(
+            warnings
+                .iter()
+                .any(|w| w.contains("PSC_POSZ_P") && w.contains("[1, 3]")),
+            "{warnings:?}"
+        );
+        let m = to_matlab(&t);
+        assert!(
+            m.contains("autotuner_gains.minimum_energy = struct('P_z', 6.467"),
+            "{m}"
+        );
+        assert!(m.contains("P_z = autotuner_gains.minimum_time.P_z;"), "{m}");
+        assert_eq!(m.lines().filter(|l| l.starts_with("autotuner_gains.")).count(), 3);
+    }
+
+    #[test]
     fn writes_all_or_nothing() {
         let dir = tempfile::tempdir().expect("tempdir");
         let w = write_all(dir.path(), &table()).expect("writes");
-        assert_eq!(w.paths.len(), 7);
+        assert_eq!(
+            w.paths.len(),
+            11,
+            "json, csv, md, h, m, and PX4 + ArduPilot per profile"
+        );
         assert!(w.paths.iter().all(|p| p.is_file()));
         let leftovers = std::fs::read_dir(dir.path())
             .expect("list")

@@ -17,6 +17,7 @@ pub mod plot;
 pub mod robust;
 pub mod scenario;
 pub mod scenario_set;
+pub mod schedule;
 pub mod sim;
 pub mod table1;
 pub mod traces;

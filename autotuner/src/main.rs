@@ -111,6 +111,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             print!("{}", traces::sensing_csv(config, &states).map_err(usage)?);
         }
         Command::Tune(a) => commands::tune(a)?,
+        Command::Schedule(a) => commands::schedule(a)?,
         Command::Simulate(a) => commands::simulate(a)?,
         Command::Evaluate(a) => commands::evaluate(a)?,
         Command::Bench(a) => commands::bench(a)?,

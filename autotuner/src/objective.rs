@@ -358,6 +358,7 @@ mod tests {
             energy: 0.0,
             effort: 0.25,
             chatter: 0.0,
+            saturation_time: 0.0,
             horizon: 1.0,
             steps: 1,
         }

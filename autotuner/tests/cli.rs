@@ -860,3 +860,43 @@ fn tune_in_px4_space_writes_px4_parameters_in_range() {
     assert!((0.0..=1.5).contains(&value("MPC_Z_P")));
     assert!((2.0..=15.0).contains(&value("MPC_Z_VEL_P_ACC")));
 }
+
+#[test]
+fn robust_flags_and_scenario_files_are_checked() {
+    let tune = |extra: &[&str]| {
+        let mut args = vec![
+            "tune",
+            "--backend",
+            "native",
+            "--robust",
+            "--profile",
+            "minimum_energy",
+            "--starts",
+            "1",
+            "--max-iters",
+            "3",
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let r = tune(&["--mass-range", "0.2,0.1"]);
+    assert_fails(&r, 2, "mass", &["[0.2, 0.1]"]);
+    let r = tune(&["--cvar-alpha", "0"]);
+    assert_fails(&r, 2, "cvar_alpha", &["(0, 1]"]);
+    let r = tune(&["--scenarios", "0"]);
+    assert_fails(&r, 2, "samples", &["[1, 4096]"]);
+    let root = scratch();
+    let bad = root.path().join("set.toml");
+    fs::write(&bad, "mass = [-0.1, 0.1]\npayload = [0, 1]\n").expect("write");
+    let r = tune(&["--scenario-file", utf8(&bad)]);
+    assert_fails(&r, 2, "--scenario-file", &["payload"]);
+    let good = root.path().join("set.json");
+    fs::write(&good, r#"{"mass": [0.0, 0.05], "tau_motor": [0.0, 0.0]}"#).expect("write");
+    let r = tune(&["--scenario-file", utf8(&good), "--scenarios", "4", "--json"]);
+    assert_ok(&r);
+    let v = json_of(&r.stdout);
+    assert_eq!(v["validation"]["set"]["ranges"]["mass"][1], 0.05);
+    assert_eq!(v["validation"]["comparisons"][0]["profile"], "minimum_energy");
+    assert!(v["validation"]["held_out_runs"].as_u64().is_some_and(|n| n >= 32));
+}
