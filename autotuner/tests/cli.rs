@@ -642,7 +642,9 @@ fn tune_out_writes_every_table_matching_the_json() {
         "gains.csv",
         "gains.md",
         "gains.h",
+        "gains_parrot.m",
         "gains_minimum_time.params",
+        "gains_minimum_time_ardupilot.parm",
     ] {
         let p = dir.join(f);
         assert!(p.is_file(), "{} missing", p.display());
@@ -658,7 +660,7 @@ fn tune_out_writes_every_table_matching_the_json() {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 5, "{names:?}");
+    assert_eq!(names.len(), 7, "{names:?}");
 }
 
 #[test]
