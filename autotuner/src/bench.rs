@@ -2,12 +2,12 @@
 //! or FMU backend), and the wall time of a tuning run on 1..N rayon threads (with a check that
 //! every thread count found the same gains).
 
-use crate::controller::Gains;
 use crate::error::{Error, Result};
 use crate::objective::Evaluator;
 use crate::scenario::Scenario;
 use crate::sim::Backend;
 use crate::tune::{tune, TuneOptions};
+use landing::control::Gains;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::time::Instant;

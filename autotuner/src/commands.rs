@@ -7,7 +7,6 @@ use crate::cli::{
     WorstArg,
 };
 use crate::Failure;
-use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
 use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
 use autotuner::fmu::FmuBackend;
@@ -19,6 +18,7 @@ use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, TuneOptions, TuneResult};
 use autotuner::{bench, bundle, plot};
+use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains};
 use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -158,7 +158,7 @@ fn gains_of(g: &GainArgs) -> Result<Option<Gains>, Failure> {
     match (g.kp, g.kd) {
         (Some(kp), Some(kd)) => {
             let gains = Gains { kp, ki: g.ki, kd };
-            gains.validate().map_err(fail)?;
+            gains.validate().map_err(|e| fail(e.into()))?;
             Ok(Some(gains))
         }
         (None, None) => Ok(None),

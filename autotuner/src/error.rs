@@ -84,16 +84,3 @@ pub(crate) fn check_range(name: &str, v: f64, lo: f64, hi: f64, unit: &str) -> R
         ))
     }
 }
-
-/// `Ok(v)` if `v` is finite and `> lo`.
-pub(crate) fn check_positive(name: &str, v: f64, unit: &str) -> Result<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::invalid(
-            name,
-            v,
-            format!("must be finite and > 0 {unit}").trim_end().to_string(),
-        ))
-    }
-}

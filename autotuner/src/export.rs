@@ -26,11 +26,11 @@
 //! exported; the acceleration loop's gains depend on the motors' throttle curve and are left
 //! to the vehicle's own tuning.
 
-use crate::controller::Gains;
 use crate::error::{Error, Result};
 use crate::objective::Evaluation;
 use crate::sim::BackendInfo;
 use crate::tune::{paper_gains, TuneResult};
+use landing::control::Gains;
 use landing::ProfileKind;
 use serde::Serialize;
 use std::fmt::Write as _;

@@ -8,7 +8,6 @@
 pub mod bench;
 pub mod beta_table;
 pub mod bundle;
-pub mod controller;
 pub mod error;
 pub mod export;
 pub mod fmu;

@@ -35,11 +35,11 @@
 //! penalty dominates whenever it is active. A failed run (an error from a backend, a non-finite
 //! command or metric) costs [`FAILED_COST`]: large and finite, never a panic or a NaN.
 
-use crate::controller::Gains;
 use crate::error::Result;
 use crate::fmu::FmuSet;
 use crate::scenario::Scenario;
 use crate::sim::{simulate_seed, Backend, BackendInfo, Metrics, NativeBackend, Run};
+use landing::control::Gains;
 use landing::Profile;
 use rayon::prelude::*;
 use serde::Serialize;

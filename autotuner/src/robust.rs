@@ -6,9 +6,9 @@
 //! scenario: the mean, the worst case and the CVaR of the run costs, the worst undershoot and
 //! the longest time on the thrust limits.
 
-use crate::controller::Gains;
 use crate::error::{Error, Result};
 use crate::objective::{Aggregate, Evaluator, WorstCase};
+use landing::control::Gains;
 use landing::ProfileKind;
 use serde::Serialize;
 use std::fmt::Write as _;

@@ -13,8 +13,8 @@
 //! reference is planned for that usable thrust. [`Scenario::ideal`] is the paper's ideal loop:
 //! exact, instantaneous measurements and the whole thrust range.
 
-use crate::controller::ControllerOptions;
 use crate::error::{check_range, Error, Result};
+use landing::control::ControllerOptions;
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -174,7 +174,7 @@ impl Scenario {
             sensing: SensingMode::Realistic,
             undershoot_tolerance: REALISTIC_UNDERSHOOT_TOLERANCE,
             controller: ControllerOptions {
-                feedforward: crate::controller::Feedforward::Reference,
+                feedforward: landing::control::Feedforward::Reference,
                 ..ControllerOptions::default()
             },
             thrust_margin: PARROT_THRUST_MARGIN,

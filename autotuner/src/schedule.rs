@@ -7,11 +7,11 @@
 //! clamps the altitude to the table and interpolates exactly as [`Schedule::lookup`] does (the
 //! same operations in the same order, so the two agree to the last bit on IEEE doubles).
 
-use crate::controller::Gains;
 use crate::error::{Error, Result};
 use crate::objective::Evaluator;
 use crate::scenario::Scenario;
 use crate::tune::{tune, TuneOptions};
+use landing::control::Gains;
 use landing::ProfileKind;
 use serde::Serialize;
 use std::fmt::Write as _;

@@ -28,10 +28,10 @@
 //! [`crate::fmu::FmuBackend`] drives the QuadrotorPlant, LandingReference and AltitudeSensing
 //! FMUs. Both produce the same numbers because the FMUs run the same code.
 
-use crate::controller::{Feedforward, Gains, Pid, Reference};
 use crate::error::{Error, Result};
 use crate::scenario::SensingMode;
 use crate::scenario::{Metric, Scenario};
+use landing::control::{Feedforward, Gains, Pid, Reference};
 use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle};
 use serde::Serialize;
 use std::sync::Arc;
@@ -654,7 +654,7 @@ fn at(t: f64, e: Error) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::ControllerOptions;
+    use landing::control::ControllerOptions;
 
     #[test]
     fn integrals_of_a_known_signal() {

@@ -17,12 +17,12 @@
 //!
 //! The same seed and options give the same gains bit for bit.
 
-use crate::controller::{Gains, PAPER_KI};
 use crate::error::{Error, Result};
 use crate::objective::{Evaluation, Evaluator};
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use argmin::solver::particleswarm::ParticleSwarm;
+use landing::control::{Gains, PAPER_KI};
 use landing::ProfileKind;
 use nalgebra::DVector;
 use rand::rngs::StdRng;

@@ -3,11 +3,11 @@
 //! `AltitudeSensing.fmu`
 //! (`target/fmu` after bundling). Without it these tests print why and pass.
 
-use autotuner::controller::Gains;
 use autotuner::fmu::{FmuBackend, FmuSet};
 use autotuner::objective::{BackendSpec, Evaluator};
 use autotuner::scenario::Scenario;
 use autotuner::sim::{simulate_seed, NativeBackend};
+use landing::control::Gains;
 use landing::ProfileKind;
 use std::path::PathBuf;
 

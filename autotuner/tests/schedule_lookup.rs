@@ -2,8 +2,8 @@
 //! with: compiled with `cc -std=c99 -Wall -Wextra -Werror -pedantic`, run, and compared bit for
 //! bit with the same interpolation done in Rust on the JSON's numbers.
 
-use autotuner::controller::Gains;
 use autotuner::schedule::{Point, Schedule};
+use landing::control::Gains;
 use landing::ProfileKind;
 use std::process::Command;
 

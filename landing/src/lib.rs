@@ -13,6 +13,7 @@
 #![warn(missing_docs)]
 
 pub mod beta;
+pub mod control;
 mod error;
 pub mod metrics;
 pub mod plant;

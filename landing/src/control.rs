@@ -22,14 +22,14 @@
 //!
 //! Units: e [m], de [m/s], thrust [N]; so Kp [N/m], Ki [N/(m s)], Kd [N s/m].
 
-use crate::error::{check_positive, Error, Result};
-use serde::{Deserialize, Serialize};
+use crate::error::{check_above, Error, Result};
 
 /// The paper's integral gain K_I (Section 9, Figure 9) [N/(m s)].
 pub const PAPER_KI: f64 = 0.01;
 
 /// The gains of eq 60.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Gains {
     /// Proportional gain Kp [N/m].
     pub kp: f64,
@@ -48,17 +48,19 @@ impl Gains {
     /// Checks that all three are finite and >= 0.
     pub fn validate(&self) -> Result<()> {
         for (name, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(name, v, "must be finite and >= 0"));
-            }
+            check_above(name, v, 0.0, true, "")?;
         }
         Ok(())
     }
 }
 
 /// What the derivative term differentiates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum DerivativeOn {
     /// The error: de = vz_ref - vz (eq 60).
     #[default]
@@ -68,8 +70,12 @@ pub enum DerivativeOn {
 }
 
 /// The feedforward thrust.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Feedforward {
     /// Hover thrust m g (the Simulink model).
     #[default]
@@ -79,7 +85,8 @@ pub enum Feedforward {
 }
 
 /// The structure of the controller (the gains are separate).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ControllerOptions {
     /// Derivative on the error or on the measurement.
     pub derivative: DerivativeOn,
@@ -126,10 +133,10 @@ impl Pid {
     /// `t_max` [N] (> hover).
     pub fn new(gains: Gains, options: ControllerOptions, dt: f64, hover: f64, t_max: f64) -> Result<Self> {
         gains.validate()?;
-        check_positive("dt", dt, "s")?;
-        check_positive("hover_thrust", hover, "N")?;
+        check_above("dt", dt, 0.0, false, "s")?;
+        check_above("hover_thrust", hover, 0.0, false, "N")?;
         if !(t_max.is_finite() && t_max > hover) {
-            return Err(Error::invalid(
+            return Err(Error::range(
                 "t_max",
                 t_max,
                 format!("must be finite and > m g = {hover} N"),
