@@ -4,6 +4,12 @@
 //! The model descriptions come from `modelDescription/`, which a test in each FMU crate keeps
 //! equal to what the code generates; a stale one would be refused by the library at
 //! instantiation (its GUID / instantiation token is a hash of the description).
+//!
+//! Nothing is rebuilt or rewritten that is current: [`ensure`] (what `tune`, `simulate`,
+//! `evaluate` and `bench` call when no `--fmu-dir` is given) returns at once when every archive
+//! is newer than every source file the FMUs are built from; otherwise it runs `cargo build`
+//! (which rebuilds only what changed) and rewrites only the archives older than their library
+//! or model description. A binary installed away from its source tree needs `--fmu-dir`.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -79,8 +85,78 @@ fn built_library(workspace: &Path, lib_stem: &str) -> PathBuf {
     }
 }
 
-/// Builds the libraries (cargo decides whether anything changed) and writes the four archives.
-/// Returns their paths.
+/// The crates and folders the FMUs are built from (relative to the workspace).
+const SOURCES: [&str; 9] = [
+    "Cargo.toml",
+    "Cargo.lock",
+    "landing",
+    "fmi-slave",
+    "fmu-vehicle",
+    "fmu-plant",
+    "fmu-reference",
+    "fmu-sensing",
+    "modelDescription",
+];
+
+/// The newest modification time under `path` (a file or a folder, recursively).
+fn newest(path: &Path) -> Option<std::time::SystemTime> {
+    let meta = fs::metadata(path).ok()?;
+    if meta.is_file() {
+        return meta.modified().ok();
+    }
+    fs::read_dir(path)
+        .ok()?
+        .flatten()
+        .filter_map(|e| newest(&e.path()))
+        .max()
+}
+
+fn modified(path: &Path) -> Option<std::time::SystemTime> {
+    fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// The archives of the bundle in `workspace/target/fmu`.
+fn archives(workspace: &Path) -> Vec<PathBuf> {
+    let root = workspace.join("target").join("fmu");
+    let mut out = Vec::new();
+    for v in VERSIONS {
+        for f in FMUS {
+            out.push(root.join(v).join(format!("{}.fmu", f.model_identifier)));
+        }
+    }
+    out
+}
+
+/// `workspace/target/fmu`, bundled first unless every archive is newer than every source it is
+/// built from; Err when there is neither a bundle nor a source tree to build one from.
+pub fn ensure(workspace: &Path, quiet: bool) -> Result<PathBuf, String> {
+    let root = workspace.join("target").join("fmu");
+    if !workspace.join("Cargo.toml").is_file() {
+        return Err(format!(
+            "no source tree at {} to bundle the FMUs from (an installed binary?): give --fmu-dir, a folder with              QuadrotorPlant.fmu, LandingReference.fmu and AltitudeSensing.fmu",
+            workspace.display()
+        ));
+    }
+    let oldest_archive = archives(workspace)
+        .iter()
+        .map(|a| modified(a))
+        .collect::<Option<Vec<_>>>()
+        .and_then(|t| t.into_iter().min());
+    let newest_source = SOURCES.iter().filter_map(|s| newest(&workspace.join(s))).max();
+    if let (Some(a), Some(s)) = (oldest_archive, newest_source) {
+        if a > s {
+            return Ok(root);
+        }
+    }
+    if !quiet {
+        eprintln!("bundling the FMUs ({}) ...", root.display());
+    }
+    bundle(workspace)?;
+    Ok(root)
+}
+
+/// Builds the libraries (cargo decides whether anything changed) and writes the archives that
+/// are missing or older than their library or model description. Returns every archive's path.
 pub fn bundle(workspace: &Path) -> Result<Vec<PathBuf>, String> {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut build = Command::new(cargo);
@@ -107,7 +183,11 @@ pub fn bundle(workspace: &Path) -> Result<Vec<PathBuf>, String> {
             let out_dir = workspace.join("target").join("fmu").join(version);
             fs::create_dir_all(&out_dir).map_err(|e| format!("{}: {e}", out_dir.display()))?;
             let out = out_dir.join(format!("{}.fmu", f.model_identifier));
-            write_archive(&out, version, f.model_identifier, &xml, &library)?;
+            let inputs = [modified(&built_library(workspace, f.lib_stem)), modified(&xml_path)];
+            let current = modified(&out).is_some_and(|a| inputs.iter().all(|i| i.is_some_and(|i| i < a)));
+            if !current {
+                write_archive(&out, version, f.model_identifier, &xml, &library)?;
+            }
             written.push(out);
         }
     }
@@ -186,4 +266,33 @@ fn documentation(xml: &str, version: &str) -> Result<String, String> {
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn current_archives_are_used_as_they_are_and_missing_sources_are_named() {
+        let ws = tempfile::tempdir().expect("tempdir");
+        let e = ensure(ws.path(), true).unwrap_err();
+        assert!(e.contains("--fmu-dir") && e.contains("no source tree"), "{e}");
+        // A "workspace" whose archives are newer than its sources: nothing is built (cargo would
+        // fail here: there is nothing to build).
+        fs::write(ws.path().join("Cargo.toml"), "[workspace]\n").expect("write");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        for a in archives(ws.path()) {
+            fs::create_dir_all(a.parent().expect("parent")).expect("mkdir");
+            fs::write(&a, b"archive").expect("write");
+        }
+        assert_eq!(
+            ensure(ws.path(), true).expect("current"),
+            ws.path().join("target").join("fmu")
+        );
+        // A source newer than the archives: it must bundle, and bundling this fake fails.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        fs::create_dir_all(ws.path().join("landing")).expect("mkdir");
+        fs::write(ws.path().join("landing").join("lib.rs"), "").expect("write");
+        assert!(ensure(ws.path(), true).is_err(), "a stale bundle must be rebuilt");
+    }
 }

@@ -105,14 +105,9 @@ fn version_dir(v: FmiVersionArg) -> &'static str {
     }
 }
 
-/// The default bundle folder, bundled first (cargo rebuilds only what changed).
+/// The default bundle folder, `target/fmu` of the source tree, bundled first when stale.
 fn default_bundle(quiet: bool) -> Result<PathBuf, Failure> {
-    let workspace = bundle::default_workspace();
-    if !quiet {
-        eprintln!("bundling the FMUs (target/fmu) ...");
-    }
-    bundle::bundle(&workspace).map_err(Failure::Run)?;
-    Ok(workspace.join("target").join("fmu"))
+    bundle::ensure(&bundle::default_workspace(), quiet).map_err(Failure::Run)
 }
 
 /// The backend from the flags; FMU load problems with a user-given folder are usage errors.
