@@ -123,19 +123,25 @@ fn unit_attr(out: &mut String, v: &Variable, unit_types: &[(&str, String)]) {
 
 /// Attributes shared by the FMI 2.0 type child and the FMI 3.0 variable element:
 /// declaredType, unit, min, max, start. `unit_types` is empty for FMI 2.0.
-fn type_attrs<M: Model>(out: &mut String, v: &Variable, start: &M, unit_types: &[(&str, String)]) {
-    if let VarType::Enumeration(e) = v.ty {
-        attr(out, "declaredType", e.name);
-    }
+fn type_attrs<M: Model>(out: &mut String, v: &Variable, start: &M, version: FmiVersion, unit_types: &[(&str, String)]) {
+    // FMI 2.0 enumerations are Integer with the items' range as min/max; FMI 3.0 names the type.
+    let (min, max) = match (version, v.ty) {
+        (FmiVersion::V2, VarType::Enumeration(_)) => v.bounds(),
+        (FmiVersion::V3, VarType::Enumeration(e)) => {
+            attr(out, "declaredType", e.name);
+            (v.min, v.max)
+        }
+        _ => (v.min, v.max),
+    };
     unit_attr(out, v, unit_types);
     let bound = |x: f64| match v.ty {
         VarType::Float64 => real(x),
         _ => (x as i64).to_string(),
     };
-    if let Some(min) = v.min {
+    if let Some(min) = min {
         attr(out, "min", &bound(min));
     }
-    if let Some(max) = v.max {
+    if let Some(max) = max {
         attr(out, "max", &bound(max));
     }
     if v.has_start() {
@@ -301,7 +307,7 @@ fn header<M: Model>(out: &mut String, version: FmiVersion, token: &str, unit_typ
     }
 
     let mut enums = Vec::new();
-    for v in M::VARIABLES {
+    for v in M::VARIABLES.iter().filter(|_| version == FmiVersion::V3) {
         if let VarType::Enumeration(e) = v.ty {
             if !enums
                 .iter()
@@ -319,35 +325,20 @@ fn header<M: Model>(out: &mut String, version: FmiVersion, token: &str, unit_typ
             attr(out, "unit", unit);
             out.push_str("/>\n");
         }
+        // FMI 3.0 only: FMI 2.0 writes enumerations as Integer (see `render`).
         for e in enums {
-            let indent = match version {
-                FmiVersion::V2 => {
-                    out.push_str("    <SimpleType");
-                    attr(out, "name", e.name);
-                    attr(out, "description", e.description);
-                    out.push_str(">\n      <Enumeration>\n");
-                    "        "
-                }
-                FmiVersion::V3 => {
-                    out.push_str("    <EnumerationType");
-                    attr(out, "name", e.name);
-                    attr(out, "description", e.description);
-                    out.push_str(">\n");
-                    "      "
-                }
-            };
+            out.push_str("    <EnumerationType");
+            attr(out, "name", e.name);
+            attr(out, "description", e.description);
+            out.push_str(">\n");
             for (i, item) in e.items.iter().enumerate() {
-                out.push_str(indent);
-                out.push_str("<Item");
+                out.push_str("      <Item");
                 attr(out, "name", item.name);
                 attr(out, "value", &(i + 1).to_string());
                 attr(out, "description", item.description);
                 out.push_str("/>\n");
             }
-            out.push_str(match version {
-                FmiVersion::V2 => "      </Enumeration>\n    </SimpleType>\n",
-                FmiVersion::V3 => "    </EnumerationType>\n",
-            });
+            out.push_str("    </EnumerationType>\n");
         }
         out.push_str("  </TypeDefinitions>\n");
     }
@@ -371,11 +362,27 @@ fn header<M: Model>(out: &mut String, version: FmiVersion, token: &str, unit_typ
 
 /// Common variable attributes: name, valueReference, description, causality, variability,
 /// initial (only when given explicitly; inputs and the independent variable never have one).
-fn variable_attrs(out: &mut String, v: &Variable) {
+fn variable_attrs(out: &mut String, v: &Variable, version: FmiVersion) {
     attr(out, "name", v.name);
     attr(out, "valueReference", &v.vr.to_string());
-    if !v.description.is_empty() {
-        attr(out, "description", v.description);
+    match (version, v.ty) {
+        // FMI 2.0 writes enumerations as Integer (see `render`): the items go in the description.
+        (FmiVersion::V2, VarType::Enumeration(e)) => {
+            let items: Vec<String> = e
+                .items
+                .iter()
+                .enumerate()
+                .map(|(i, item)| format!("{} = {}", i + 1, item.name))
+                .collect();
+            let text = if v.description.is_empty() {
+                items.join(", ")
+            } else {
+                format!("{} ({})", v.description, items.join(", "))
+            };
+            attr(out, "description", &text);
+        }
+        _ if !v.description.is_empty() => attr(out, "description", v.description),
+        _ => {}
     }
     attr(out, "causality", v.causality.name());
     attr(out, "variability", v.variability.name());
@@ -398,16 +405,19 @@ fn render<M: Model>(version: FmiVersion, token: &str) -> String {
         match version {
             FmiVersion::V2 => {
                 let _ = write!(out, "    <!-- index=\"{}\" -->\n    <ScalarVariable", i + 1);
-                variable_attrs(&mut out, v);
+                variable_attrs(&mut out, v, version);
+                // FMI 2.0 enumerations are written as Integer with min/max: hosts built on the
+                // FMI Library (libcosim, OpenModelica, PyFMI) ignore FMI 2.0 Enumeration
+                // variables, and the value is accessed through fmi2Get/SetInteger either way.
+                // FMI 3.0 keeps the EnumerationType, so hosts there show the items' names.
                 let child = match v.ty {
                     VarType::Float64 => "Real",
-                    VarType::Int32 => "Integer",
+                    VarType::Int32 | VarType::Enumeration(_) => "Integer",
                     VarType::Boolean => "Boolean",
-                    VarType::Enumeration(_) => "Enumeration",
                 };
                 let _ = write!(out, ">\n      <{child}");
                 if v.causality != Causality::Independent {
-                    type_attrs(&mut out, v, &start, &unit_types);
+                    type_attrs(&mut out, v, &start, version, &unit_types);
                 } else {
                     unit_attr(&mut out, v, &unit_types);
                 }
@@ -415,9 +425,9 @@ fn render<M: Model>(version: FmiVersion, token: &str) -> String {
             }
             FmiVersion::V3 => {
                 let _ = write!(out, "    <{}", v.ty.name());
-                variable_attrs(&mut out, v);
+                variable_attrs(&mut out, v, version);
                 if v.causality != Causality::Independent {
-                    type_attrs(&mut out, v, &start, &unit_types);
+                    type_attrs(&mut out, v, &start, version, &unit_types);
                 } else {
                     unit_attr(&mut out, v, &unit_types);
                 }

@@ -45,12 +45,16 @@ fn fmi2_description_contents() {
     assert_eq!(real.attribute("start"), Some("10.0"));
     assert_eq!(real.attribute("unit"), Some("m"));
     let drag = vars.iter().find(|n| n.attribute("name") == Some("drag")).unwrap();
-    let e = drag.children().find(|n| n.has_tag_name("Enumeration")).unwrap();
-    assert_eq!(e.attribute("declaredType"), Some("DragLaw"));
+    // FMI 2.0: an Integer with the items' range and the items in the description (hosts on the
+    // FMI Library ignore FMI 2.0 Enumeration variables); no enumeration type definition.
+    let e = drag.children().find(|n| n.has_tag_name("Integer")).unwrap();
+    assert_eq!(e.attribute("declaredType"), None);
     assert_eq!(e.attribute("start"), Some("1"));
-    let items: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("Item")).collect();
-    assert_eq!(items.len(), 3);
-    assert_eq!(items[2].attribute("value"), Some("3"));
+    assert_eq!((e.attribute("min"), e.attribute("max")), (Some("1"), Some("3")));
+    let d = drag.attribute("description").unwrap();
+    assert!(d.contains("1 = ") && d.contains("3 = "), "{d}");
+    assert_eq!(doc.descendants().filter(|n| n.has_tag_name("Item")).count(), 0);
+    assert_eq!(doc.descendants().filter(|n| n.has_tag_name("Enumeration")).count(), 0);
     let units: Vec<_> = doc
         .descendants()
         .filter(|n| n.has_tag_name("Unit"))

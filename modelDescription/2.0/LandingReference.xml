@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{633458ff-db87-3548-27ba-9f2abde0fd42}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{f28575e6-538b-975b-e43a-a14a124ef18e}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -12,16 +12,6 @@
     <Unit name="rad/s"/>
     <Unit name="s"/>
   </UnitDefinitions>
-  <TypeDefinitions>
-    <SimpleType name="LandingProfile" description="Which optimal landing profile">
-      <Enumeration>
-        <Item name="minimum_time" value="1" description="Bang-bang: free fall, then full thrust (Section 5, eqs 34-37)"/>
-        <Item name="minimum_energy" value="2" description="False-zero profile, soft touchdown (Section 6, corrected)"/>
-        <Item name="velocity_penalized" value="3" description="Finite-horizon velocity-penalized optimum (Section 7, corrected)"/>
-        <Item name="velocity_penalized_paper" value="4" description="Eq 58 as printed (Table 1&apos;s row; not an optimum)"/>
-      </Enumeration>
-    </SimpleType>
-  </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="State transitions of the FMI state machine"/>
     <Category name="logStatusDiscard" description="Calls that returned Discard"/>
@@ -56,8 +46,8 @@
       <Boolean/>
     </ScalarVariable>
     <!-- index="7" -->
-    <ScalarVariable name="profile" valueReference="20" description="Which landing profile" causality="parameter" variability="fixed">
-      <Enumeration declaredType="LandingProfile" start="1"/>
+    <ScalarVariable name="profile" valueReference="20" description="Which landing profile (1 = minimum_time, 2 = minimum_energy, 3 = velocity_penalized, 4 = velocity_penalized_paper)" causality="parameter" variability="fixed">
+      <Integer min="1" max="4" start="1"/>
     </ScalarVariable>
     <!-- index="8" -->
     <ScalarVariable name="h_start" valueReference="21" description="Altitude before the descent" causality="parameter" variability="fixed">
