@@ -127,7 +127,7 @@ def test_fmu_equals_landing_bit_for_bit(version, noise, cli, tmp_path, new_sim):
     inputs = sensing_inputs(800)
     table = tmp_path / "states.csv"
     table.write_text("z,vz,az\n" + "".join(f"{z!r},{v!r},{a!r}\n" for z, v, a in inputs))
-    args = ["sensing-trace", "--states", table, "--seed", "5", "--delay", "2"]
+    args = ["sensing-trace", "--states", table, "--seed", "5", "--sensor-delay", "2"]
     want = run_cli(cli, *args, *([] if noise else ["--no-noise"]))
     z0, vz0, az0 = inputs[0]
     sim = new_sim("AltitudeSensing", version).init(z=z0, vz=vz0, az=az0, noise=noise, seed=5, delay=2)

@@ -136,6 +136,22 @@ pub struct ScenarioArgs {
     /// The first noise seed (the others follow it: S, S+1, ...), 0..=2147483647.
     #[arg(long, default_value_t = 1)]
     pub noise_seed: u64,
+    #[command(flatten)]
+    pub sensor: SensorArgs,
+    /// Share of T_max the altitude loop may use, in (0, 1] (default: 0.92, the support
+    /// package's totalThrustMaxRelative, in the realistic loop; 1 in the ideal loop).
+    #[arg(long)]
+    pub thrust_margin: Option<f64>,
+    /// Weight of the thrust chatter (rms period-to-period change / m g)^2 in the cost [m^2 s]
+    /// (default: 5 in the realistic loop, 0 in the ideal loop).
+    #[arg(long)]
+    pub chatter_weight: Option<f64>,
+}
+
+/// The sensing chain's flags (the rest of `landing::SensorConfig` keeps the support package's
+/// values).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SensorArgs {
     /// Exact sensor readings (the floor, delay and filter stay).
     #[arg(long)]
     pub no_noise: bool,
@@ -148,14 +164,19 @@ pub struct ScenarioArgs {
     /// Sensor delay [samples], 1..=1000 (Sensors.sensorDelay = 1).
     #[arg(long, default_value_t = 1)]
     pub sensor_delay: usize,
-    /// Share of T_max the altitude loop may use, in (0, 1] (default: 0.92, the support
-    /// package's totalThrustMaxRelative, in the realistic loop; 1 in the ideal loop).
-    #[arg(long)]
-    pub thrust_margin: Option<f64>,
-    /// Weight of the thrust chatter (rms period-to-period change / m g)^2 in the cost [m^2 s]
-    /// (default: 5 in the realistic loop, 0 in the ideal loop).
-    #[arg(long)]
-    pub chatter_weight: Option<f64>,
+}
+
+impl SensorArgs {
+    /// `base` with these flags' values (checked later by `SensorConfig::validate`).
+    pub fn apply(&self, base: landing::SensorConfig) -> landing::SensorConfig {
+        landing::SensorConfig {
+            noise: !self.no_noise,
+            sonar_noise: self.sonar_noise,
+            accel_noise: self.accel_noise,
+            delay: self.sensor_delay,
+            ..base
+        }
+    }
 }
 
 /// What the controller measures.
@@ -506,18 +527,8 @@ pub struct SensingTraceArgs {
     /// Noise seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Exact readings.
-    #[arg(long)]
-    pub no_noise: bool,
-    /// Sonar noise standard deviation [m].
-    #[arg(long, default_value_t = 0.02)]
-    pub sonar_noise: f64,
-    /// Accelerometer noise standard deviation [m/s^2].
-    #[arg(long, default_value_t = 0.273)]
-    pub accel_noise: f64,
-    /// Sensor delay [samples].
-    #[arg(long, default_value_t = 1)]
-    pub delay: usize,
+    #[command(flatten)]
+    pub sensor: SensorArgs,
 }
 
 /// Arguments of `profiles`.

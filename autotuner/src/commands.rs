@@ -51,14 +51,10 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
         )));
     }
     s.noise_seeds = a.noise_seeds;
-    s.sensor = SensorConfig {
+    s.sensor = a.sensor.apply(SensorConfig {
         seed: a.noise_seed,
-        noise: !a.no_noise,
-        sonar_noise: a.sonar_noise,
-        accel_noise: a.accel_noise,
-        delay: a.sensor_delay,
         ..s.sensor
-    };
+    });
     if let Some(m) = a.thrust_margin {
         s.thrust_margin = m;
     }

@@ -99,15 +99,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
             let states = traces::parse_state_table(&text)
                 .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
-            let config = landing::SensorConfig {
+            let config = a.sensor.apply(landing::SensorConfig {
                 sample_time: a.dt,
                 seed: a.seed,
-                noise: !a.no_noise,
-                sonar_noise: a.sonar_noise,
-                accel_noise: a.accel_noise,
-                delay: a.delay,
                 ..landing::SensorConfig::rolling_spider()
-            };
+            });
             print!("{}", traces::sensing_csv(config, &states).map_err(usage)?);
         }
         Command::Tune(a) => commands::tune(a)?,
