@@ -24,9 +24,9 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 
     #[test]
-    fn descent_and_profiles_never_panic(h0 in wild(), h1 in wild(), t0 in wild(), beta in wild(), t_land in wild(), k in 0usize..4, use_beta: bool, use_t: bool) {
+    fn descent_and_profiles_never_panic(h0 in wild(), h1 in wild(), t0 in wild(), beta in wild(), t_land in wild(), v_td in wild(), k in 0usize..5, use_beta: bool, use_t: bool, use_v: bool) {
         if let Ok(d) = Descent::new(h0, h1, t0) {
-            let options = ProfileOptions { beta: use_beta.then_some(beta), t_land: use_t.then_some(t_land) };
+            let options = ProfileOptions { beta: use_beta.then_some(beta), t_land: use_t.then_some(t_land), v_touchdown: use_v.then_some(v_td) };
             if let Ok(p) = build(ProfileKind::ALL[k], &Vehicle::rolling_spider(), d, options) {
                 prop_assert!(p.duration().is_finite() && p.duration() > 0.0);
                 for i in 0..=10 {

@@ -252,7 +252,7 @@ fn minimum_energy_beta_below_the_edge_is_refused() {
         d,
         ProfileOptions {
             beta: Some(1e-13),
-            t_land: None,
+            ..ProfileOptions::default()
         },
     )
     .unwrap_err();

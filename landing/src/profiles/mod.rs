@@ -5,11 +5,13 @@
 //! h_start, eqs 25-27, with the ground raised to h_end), holds `h_start` before `t_start` and
 //! `h_end` after landing.
 
+pub mod energy_optimal;
 mod minimum_energy;
 mod minimum_time;
 mod paper_eq58;
 mod velocity_penalized;
 
+pub use energy_optimal::EnergyOptimal;
 pub(crate) use minimum_energy::FalseZero;
 pub use minimum_energy::{beta_star, MinimumEnergy};
 pub use minimum_time::MinimumTime;
@@ -124,15 +126,18 @@ pub enum ProfileKind {
     VelocityPenalized,
     /// Section 7's eq 58 as printed (reproduces Table 1; not an optimum).
     VelocityPenalizedPaper,
+    /// Minimum rotor energy with the plant's power model ([`energy_optimal`]; not in the paper).
+    EnergyOptimal,
 }
 
 impl ProfileKind {
-    /// All kinds, in the order of the FMU enumeration (values 1..=4).
-    pub const ALL: [ProfileKind; 4] = [
+    /// All kinds, in the order of the FMU enumeration (values 1..=5).
+    pub const ALL: [ProfileKind; 5] = [
         ProfileKind::MinimumTime,
         ProfileKind::MinimumEnergy,
         ProfileKind::VelocityPenalized,
         ProfileKind::VelocityPenalizedPaper,
+        ProfileKind::EnergyOptimal,
     ];
 
     /// The three corrected profiles.
@@ -149,6 +154,7 @@ impl ProfileKind {
             ProfileKind::MinimumEnergy => "minimum_energy",
             ProfileKind::VelocityPenalized => "velocity_penalized",
             ProfileKind::VelocityPenalizedPaper => "velocity_penalized_paper",
+            ProfileKind::EnergyOptimal => "energy_optimal",
         }
     }
 }
@@ -178,8 +184,10 @@ impl FromStr for ProfileKind {
 pub struct ProfileOptions {
     /// The weight beta of the energy term (minimum-energy and velocity-penalized profiles).
     pub beta: Option<f64>,
-    /// The landing duration t_f [s] (velocity-penalized profile only).
+    /// The landing duration t_f [s] (velocity-penalized and energy-optimal profiles).
     pub t_land: Option<f64>,
+    /// The largest touchdown speed [m/s] (energy-optimal profile only; default 0: at rest).
+    pub v_touchdown: Option<f64>,
 }
 
 /// A landing profile: z, vz, az relative to `h_end` over `[0, duration]` after `t_start`.
@@ -237,10 +245,17 @@ pub fn build(
         Some(t) => Err(Error::range(
             "t_land",
             t,
-            format!("applies only to velocity_penalized; {name} sets its own duration"),
+            format!("applies only to velocity_penalized and energy_optimal; {name} sets its own duration"),
         )),
         None => Ok(()),
     };
+    if let (Some(v), false) = (options.v_touchdown, kind == ProfileKind::EnergyOptimal) {
+        return Err(Error::range(
+            "v_touchdown",
+            v,
+            format!("applies only to energy_optimal; {kind} plans its own touchdown"),
+        ));
+    }
     Ok(match kind {
         ProfileKind::MinimumTime => {
             if let Some(b) = options.beta {
@@ -259,6 +274,17 @@ pub fn build(
         ProfileKind::VelocityPenalizedPaper => {
             no_t_land("velocity_penalized_paper")?;
             Box::new(VelocityPenalizedPaper::new(vehicle, descent, options.beta)?)
+        }
+        ProfileKind::EnergyOptimal => {
+            if let Some(b) = options.beta {
+                return Err(Error::range("beta", b, "does not apply to energy_optimal"));
+            }
+            Box::new(EnergyOptimal::new(
+                vehicle,
+                descent,
+                options.t_land,
+                options.v_touchdown,
+            )?)
         }
     })
 }
