@@ -51,7 +51,7 @@ from fmpy.logging import addLoggerProxy
 REPO = pathlib.Path(__file__).resolve().parents[1]
 VERSIONS = ("2.0", "3.0")
 MODELS = ("QuadrotorPlant", "LandingReference", "AltitudeSensing")
-PROFILES = ("minimum_time", "minimum_energy", "velocity_penalized", "velocity_penalized_paper")
+PROFILES = ("minimum_time", "minimum_energy", "velocity_penalized", "velocity_penalized_paper", "energy_optimal")
 
 DT = 0.005  # the default experiment's step [s]
 TOL = 1e-12  # absolute below magnitude 1, relative above
@@ -488,13 +488,16 @@ def plant_trace(cli, thrust, tmp_path, *, tau_motor=0.0, z0=2.0, vz0=0.0, dt=DT)
     )
 
 
-def reference_trace(cli, profile, *, h_start=2.0, h_end=0.0, t_start=0.0, beta=None, t_land=None, dt=DT, stop=5.0):
+def reference_trace(cli, profile, *, h_start=2.0, h_end=0.0, t_start=0.0, beta=None, t_land=None, v_touchdown=None,
+                    dt=DT, stop=5.0):
     args = ["reference-trace", "--profile", profile, "--h-start", repr(h_start), "--h-end", repr(h_end),
             "--t-start", repr(t_start), "--dt", repr(dt), "--stop", repr(stop)]
     if beta is not None:
         args += ["--beta", repr(beta)]
     if t_land is not None:
         args += ["--t-land", repr(t_land)]
+    if v_touchdown is not None:
+        args += ["--v-touchdown", repr(v_touchdown)]
     return run_cli(cli, *args)
 
 

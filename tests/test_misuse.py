@@ -149,7 +149,8 @@ def test_calculated_parameters_and_outputs_cannot_be_set(version, model, name, n
     "model,name,value",
     [("QuadrotorPlant", "eta", 2.0), ("QuadrotorPlant", "m", -1.0), ("QuadrotorPlant", "z0", -0.1),
      ("QuadrotorPlant", "n_rotors", 0), ("QuadrotorPlant", "n_rotors", 17),
-     ("LandingReference", "profile", 5), ("LandingReference", "profile", 0),
+     ("LandingReference", "profile", 6), ("LandingReference", "profile", 0),
+     ("LandingReference", "v_touchdown", -0.1), ("LandingReference", "v_touchdown", 101.0),
      ("LandingReference", "beta", 1.5), ("LandingReference", "h_start", -1.0)],
 )
 @pytest.mark.parametrize("version", VERSIONS)
@@ -207,6 +208,11 @@ INFEASIBLE = [
     ("LandingReference", dict(profile=4, t_land=3.0), ["t_land", "applies only to velocity_penalized"]),
     ("LandingReference", dict(profile=4, beta=0.2), ["velocity_penalized_paper", "beta", "feasibility edge"]),
     ("LandingReference", dict(profile=3, t_land=0.01), ["velocity_penalized", "t_land", "too short"]),
+    ("LandingReference", dict(profile=5, v_touchdown=7.0), ["energy_optimal", "v_touchdown", "fall at minimum thrust"]),
+    ("LandingReference", dict(profile=5, t_land=0.9), ["energy_optimal", "t_land", "minimum time"]),
+    ("LandingReference", dict(profile=5, t_land=20.0, v_touchdown=0.2), ["t_land", "2 h / v_touchdown"]),
+    ("LandingReference", dict(profile=5, beta=0.1), ["beta", "does not apply to energy_optimal"]),
+    ("LandingReference", dict(profile=1, v_touchdown=0.5), ["v_touchdown", "applies only to energy_optimal"]),
     ("QuadrotorPlant", dict(omega_min=3000.0), ["omega_min", "omega_max"]),
 ]
 

@@ -103,6 +103,9 @@ REFERENCE_CASES = (
         dict(profile="velocity_penalized", t_land=2.5),
         dict(profile="velocity_penalized", beta=0.1, t_land=3.0),
         dict(profile="velocity_penalized_paper", beta=2e-6),
+        dict(profile="energy_optimal", t_land=1.5),
+        dict(profile="energy_optimal", v_touchdown=0.3),
+        dict(profile="energy_optimal", h_start=4.0, h_end=0.5, t_start=0.5, t_land=2.0, v_touchdown=0.5),
     ]
 )
 
@@ -121,13 +124,13 @@ def check_calculated(case, duration, beta_used, want):
     """duration and beta_used are sane and consistent with the native trace."""
     what = f"{case_id(case)}: duration {duration!r}, beta_used {beta_used!r}"
     assert math.isfinite(duration) and 0.0 < duration < 60.0, what
-    if case["profile"] == "minimum_time":
+    if case["profile"] in ("minimum_time", "energy_optimal"):
         assert beta_used == 0.0, what
     else:
         assert math.isfinite(beta_used) and 0.0 < beta_used <= 1.0, what
     if "beta" in case:
         assert beta_used == case["beta"], what
-    if case["profile"] == "velocity_penalized" and "t_land" in case:
+    if case["profile"] in ("velocity_penalized", "energy_optimal") and "t_land" in case:
         assert duration == case["t_land"], what
     t_start = case.get("t_start", 0.0)
     h_start, h_end = case.get("h_start", 2.0), case.get("h_end", 0.0)

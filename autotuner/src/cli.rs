@@ -103,7 +103,7 @@ pub struct ScenarioArgs {
     /// The profile's beta (default: the profile's own).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// velocity_penalized landing duration [s] (default: its optimum).
+    /// velocity_penalized or energy_optimal landing duration [s] (default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
     /// Derivative on the error (vz_ref - vz, eq 60) or on the measurement (-vz, Simulink).
@@ -199,7 +199,8 @@ pub struct GainArgs {
 /// Arguments of `tune`.
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// Profiles to tune (repeatable; default: minimum_time, minimum_energy, velocity_penalized).
+    /// Profiles to tune (repeatable; default: minimum_time, minimum_energy, velocity_penalized,
+    /// energy_optimal).
     #[arg(long = "profile")]
     pub profiles: Vec<landing::ProfileKind>,
     #[command(flatten)]
@@ -325,7 +326,8 @@ pub struct BundleArgs {
 /// Arguments of `reference-trace`.
 #[derive(Debug, clap::Args)]
 pub struct ReferenceTraceArgs {
-    /// The profile: minimum_time, minimum_energy, velocity_penalized or velocity_penalized_paper.
+    /// The profile: minimum_time, minimum_energy, velocity_penalized, velocity_penalized_paper
+    /// or energy_optimal.
     #[arg(long)]
     pub profile: landing::ProfileKind,
     /// Altitude at the start of the descent [m].
@@ -340,9 +342,12 @@ pub struct ReferenceTraceArgs {
     /// Weight beta (default: the profile's).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// Landing duration [s] (velocity_penalized only; default: its optimum).
+    /// Landing duration [s] (velocity_penalized and energy_optimal; default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
+    /// Largest touchdown speed [m/s] (energy_optimal only; default 0: at rest).
+    #[arg(long)]
+    pub v_touchdown: Option<f64>,
     /// Sampling period [s].
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,

@@ -163,9 +163,10 @@ fn gains_of(g: &GainArgs) -> Result<Option<Gains>, Failure> {
     }
 }
 
-fn profiles_or_default(p: &[ProfileKind]) -> Vec<ProfileKind> {
+/// `p`, or `default` when no profile was given.
+fn profiles_or(p: &[ProfileKind], default: &[ProfileKind]) -> Vec<ProfileKind> {
     if p.is_empty() {
-        ProfileKind::CORRECTED.to_vec()
+        default.to_vec()
     } else {
         p.to_vec()
     }
@@ -304,7 +305,7 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
 
 /// `tune`.
 pub fn tune(a: TuneArgs) -> Result<(), Failure> {
-    let kinds = profiles_or_default(&a.profiles);
+    let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
     for &k in &kinds {
         scenario(k, &a.scenario)?;
@@ -414,7 +415,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
     let given = gains_of(&a.gains)?;
     let backend = backend(&a.backend, false)?;
     let mut out = Vec::new();
-    for kind in profiles_or_default(&a.profiles) {
+    for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
         let gains = match given.or_else(|| tune::paper_gains(kind)) {
             Some(g) => g,
             None => {

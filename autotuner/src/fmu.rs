@@ -866,13 +866,14 @@ impl FmuBackend {
     }
 }
 
-/// The LandingReference's `profile` enumeration value (1..=4, the order of `ProfileKind::ALL`).
+/// The LandingReference's `profile` enumeration value (1..=5, the order of `ProfileKind::ALL`).
 pub fn profile_enum(kind: ProfileKind) -> i32 {
     match kind {
         ProfileKind::MinimumTime => 1,
         ProfileKind::MinimumEnergy => 2,
         ProfileKind::VelocityPenalized => 3,
         ProfileKind::VelocityPenalizedPaper => 4,
+        ProfileKind::EnergyOptimal => 5,
     }
 }
 

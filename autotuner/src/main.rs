@@ -74,6 +74,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let options = ProfileOptions {
                 beta: a.beta,
                 t_land: a.t_land,
+                v_touchdown: a.v_touchdown,
             };
             print!(
                 "{}",

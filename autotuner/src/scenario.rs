@@ -351,6 +351,7 @@ impl Scenario {
             ProfileOptions {
                 beta: self.beta,
                 t_land: self.t_land,
+                ..ProfileOptions::default()
             },
         )?)
     }

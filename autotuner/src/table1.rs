@@ -14,7 +14,7 @@ pub fn paper_value(kind: ProfileKind) -> Option<(f64, f64)> {
         ProfileKind::MinimumTime => Some((0.871, 4.4409e-17)),
         ProfileKind::MinimumEnergy => Some((1.768, 5.4839e-9)),
         ProfileKind::VelocityPenalizedPaper => Some((3.317, 2.5135e-3)),
-        ProfileKind::VelocityPenalized => None,
+        ProfileKind::VelocityPenalized | ProfileKind::EnergyOptimal => None,
     }
 }
 
@@ -60,7 +60,7 @@ pub struct Row {
     pub paper_minimal_altitude: Option<f64>,
 }
 
-/// Computes the four rows for `descent`.
+/// Computes a row for every profile of [`ProfileKind::ALL`] for `descent`.
 pub fn rows(vehicle: &Vehicle, descent: Descent, settings: Settings) -> landing::Result<Vec<Row>> {
     ProfileKind::ALL
         .iter()
@@ -121,6 +121,7 @@ pub fn format_text(rows: &[Row], descent: &Descent) -> String {
     s.push_str(
         "\nThe paper's velocity-penalized row was computed from eq 58 as printed (velocity_penalized_paper);\n\
          velocity_penalized is the corrected finite-horizon optimum, which the paper does not tabulate.\n\
+         energy_optimal minimises the rotor energy itself (the paper's minimum_energy minimises the integral of u^2).\n\
          Energy: rotor power through landing::plant until touchdown (eq 58: until z < 0.01 m).\n",
     );
     s

@@ -38,6 +38,15 @@ pub const PAPER_TABLE2: [(ProfileKind, f64, f64); 3] = [
     (ProfileKind::VelocityPenalized, 4.424, 0.259),
 ];
 
+/// What `tune` tunes when no profile is named: the three corrected profiles of the paper and
+/// the energy-optimal one (which has no Table 2 gains, so its Table 2 row is absent).
+pub const DEFAULT_PROFILES: [ProfileKind; 4] = [
+    ProfileKind::MinimumTime,
+    ProfileKind::MinimumEnergy,
+    ProfileKind::VelocityPenalized,
+    ProfileKind::EnergyOptimal,
+];
+
 /// The Parrot Simulink model's altitude gains (`controllerVars.m`: P_z = 0.8, D_z = 0.3, no
 /// integral term), evaluated in the same loop as the tuned gains.
 pub const SIMULINK_DEFAULTS: Gains = Gains {
@@ -46,7 +55,8 @@ pub const SIMULINK_DEFAULTS: Gains = Gains {
     kd: 0.3,
 };
 
-/// Table 2's gains for `kind` (None for the eq 58 variant, which Table 2 does not list).
+/// Table 2's gains for `kind` (None for the eq 58 variant and energy_optimal, which Table 2 does
+/// not list).
 pub fn paper_gains(kind: ProfileKind) -> Option<Gains> {
     PAPER_TABLE2
         .iter()

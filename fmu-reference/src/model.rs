@@ -9,7 +9,7 @@ use fmi_slave::{
 use landing::{build, Descent, Profile, ProfileKind, ProfileOptions, Sample, Vehicle};
 use std::sync::Arc;
 
-/// The `profile` enumeration, in the order of [`ProfileKind::ALL`] (values 1..=4).
+/// The `profile` enumeration, in the order of [`ProfileKind::ALL`] (values 1..=5).
 pub static PROFILE: EnumerationType = EnumerationType {
     name: "LandingProfile",
     description: "Which optimal landing profile",
@@ -29,6 +29,10 @@ pub static PROFILE: EnumerationType = EnumerationType {
         EnumItem {
             name: "velocity_penalized_paper",
             description: "Eq 58 as printed (Table 1's row; not an optimum)",
+        },
+        EnumItem {
+            name: "energy_optimal",
+            description: "Minimum rotor energy (power c omega^3), Pontryagin's clipped rotor-speed ramp",
         },
     ],
 };
@@ -57,13 +61,15 @@ pub mod vr {
     pub const BETA: u32 = 24;
     /// Landing duration [s] (0: the profile's optimum).
     pub const T_LAND: u32 = 25;
+    /// Largest touchdown speed [m/s] (energy_optimal only; 0: at rest).
+    pub const V_TOUCHDOWN: u32 = 26;
     /// Descent duration [s] (calculated).
     pub const DURATION: u32 = 30;
     /// The beta in use (calculated).
     pub const BETA_USED: u32 = 31;
 }
 
-const TABLE: [Variable; 25] = fmu_vehicle::with_vehicle([
+const TABLE: [Variable; 26] = fmu_vehicle::with_vehicle([
     Variable::time(0),
     Variable::output("z_ref", vr::Z_REF, "m", "Altitude reference"),
     Variable::output("vz_ref", vr::VZ_REF, "m/s", "Vertical velocity reference"),
@@ -117,7 +123,15 @@ const TABLE: [Variable; 25] = fmu_vehicle::with_vehicle([
         "s",
         0.0,
         86_400.0,
-        "Landing duration, velocity_penalized only (0: its optimum)",
+        "Landing duration, velocity_penalized and energy_optimal (0: the optimum)",
+    ),
+    Variable::parameter(
+        "v_touchdown",
+        vr::V_TOUCHDOWN,
+        "m/s",
+        0.0,
+        100.0,
+        "Largest touchdown speed, energy_optimal only (0: touch down at rest)",
     ),
     Variable::new(
         "duration",
@@ -144,13 +158,14 @@ const TABLE: [Variable; 25] = fmu_vehicle::with_vehicle([
 #[derive(Debug, Clone, PartialEq)]
 struct Params {
     vehicle: Vehicle,
-    /// Enumeration value 1..=4.
+    /// Enumeration value 1..=5.
     profile: i32,
     h_start: f64,
     h_end: f64,
     t_start: f64,
     beta: f64,
     t_land: f64,
+    v_touchdown: f64,
 }
 
 impl Default for Params {
@@ -163,6 +178,7 @@ impl Default for Params {
             t_start: 0.0,
             beta: 0.0,
             t_land: 0.0,
+            v_touchdown: 0.0,
         }
     }
 }
@@ -173,11 +189,19 @@ impl Params {
         let kind = usize::try_from(self.profile - 1)
             .ok()
             .and_then(|i| ProfileKind::ALL.get(i).copied())
-            .ok_or_else(|| format!("profile = {} is not one of 1..=4", self.profile))?;
+            .ok_or_else(|| {
+                format!(
+                    "profile = {} is not one of 1..={}",
+                    self.profile,
+                    ProfileKind::ALL.len()
+                )
+            })?;
         let descent = Descent::new(self.h_start, self.h_end, self.t_start).map_err(|e| e.to_string())?;
         let options = ProfileOptions {
             beta: (self.beta > 0.0).then_some(self.beta),
             t_land: (self.t_land > 0.0).then_some(self.t_land),
+            // 0 is every profile's default; anything else (NaN too) is checked by `build`.
+            v_touchdown: (self.v_touchdown != 0.0).then_some(self.v_touchdown),
         };
         build(kind, &self.vehicle, descent, options)
             .map(Arc::from)
@@ -225,7 +249,7 @@ impl Model for LandingReference {
         model_name: "LandingReference",
         model_identifier: "LandingReference",
         description: "Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, \
-                      velocity penalized; Parrot Rolling Spider defaults)",
+                      velocity penalized, energy optimal; Parrot Rolling Spider defaults)",
         generation_tool: concat!("fmu-reference ", env!("CARGO_PKG_VERSION"), " (fmi-slave)"),
         default_experiment: DefaultExperiment {
             start_time: 0.0,
@@ -250,6 +274,7 @@ impl Model for LandingReference {
             vr::T_START => p.t_start,
             vr::BETA => p.beta,
             vr::T_LAND => p.t_land,
+            vr::V_TOUCHDOWN => p.v_touchdown,
             vr::DURATION => self.profile.duration(),
             vr::BETA_USED => self.profile.beta().unwrap_or(0.0),
             other => return fmu_vehicle::get(&p.vehicle, other).unwrap_or(Value::Float64(f64::NAN)),
@@ -266,6 +291,7 @@ impl Model for LandingReference {
             (vr::T_START, Value::Float64(x)) => p.t_start = x,
             (vr::BETA, Value::Float64(x)) => p.beta = x,
             (vr::T_LAND, Value::Float64(x)) => p.t_land = x,
+            (vr::V_TOUCHDOWN, Value::Float64(x)) => p.v_touchdown = x,
             (other, value) => {
                 fmu_vehicle::set(&mut p.vehicle, other, value);
             }
@@ -287,7 +313,7 @@ impl Model for LandingReference {
         let p = &self.params;
         fmu_vehicle::save(&p.vehicle, w);
         w.i32(p.profile);
-        for x in [p.h_start, p.h_end, p.t_start, p.beta, p.t_land, self.t] {
+        for x in [p.h_start, p.h_end, p.t_start, p.beta, p.t_land, p.v_touchdown, self.t] {
             w.f64(x);
         }
     }
@@ -295,7 +321,7 @@ impl Model for LandingReference {
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
         let vehicle = fmu_vehicle::load(r)?;
         let profile = r.i32()?;
-        let [h_start, h_end, t_start, beta, t_land, t] = [(); 6].map(|()| r.f64());
+        let [h_start, h_end, t_start, beta, t_land, v_touchdown, t] = [(); 7].map(|()| r.f64());
         let params = Params {
             vehicle,
             profile,
@@ -304,6 +330,7 @@ impl Model for LandingReference {
             t_start: t_start?,
             beta: beta?,
             t_land: t_land?,
+            v_touchdown: v_touchdown?,
         };
         let profile = params.build().map_err(StateError)?;
         Ok(LandingReference::new(params, profile, t?))

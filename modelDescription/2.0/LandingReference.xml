@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{c139ac2a-5591-d901-69a7-1cfbd9ddf852}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="LandingReference" guid="{5ec62726-851a-9013-2085-e2e8aa38c5b8}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized, energy optimal; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -19,6 +19,7 @@
         <Item name="minimum_energy" value="2" description="False-zero profile, soft touchdown (Section 6, corrected)"/>
         <Item name="velocity_penalized" value="3" description="Finite-horizon velocity-penalized optimum (Section 7, corrected)"/>
         <Item name="velocity_penalized_paper" value="4" description="Eq 58 as printed (Table 1&apos;s row; not an optimum)"/>
+        <Item name="energy_optimal" value="5" description="Minimum rotor energy (power c omega^3), Pontryagin&apos;s clipped rotor-speed ramp"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>
@@ -76,58 +77,62 @@
       <Real unit="1" min="0.0" max="1.0" start="0.0"/>
     </ScalarVariable>
     <!-- index="12" -->
-    <ScalarVariable name="t_land" valueReference="25" description="Landing duration, velocity_penalized only (0: its optimum)" causality="parameter" variability="fixed">
+    <ScalarVariable name="t_land" valueReference="25" description="Landing duration, velocity_penalized and energy_optimal (0: the optimum)" causality="parameter" variability="fixed">
       <Real unit="s" min="0.0" max="86400.0" start="0.0"/>
     </ScalarVariable>
     <!-- index="13" -->
+    <ScalarVariable name="v_touchdown" valueReference="26" description="Largest touchdown speed, energy_optimal only (0: touch down at rest)" causality="parameter" variability="fixed">
+      <Real unit="m/s" min="0.0" max="100.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index="14" -->
     <ScalarVariable name="duration" valueReference="30" description="Duration of the descent" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <!-- index="14" -->
+    <!-- index="15" -->
     <ScalarVariable name="beta_used" valueReference="31" description="The beta in use (0 for minimum_time)" causality="calculatedParameter" variability="fixed" initial="calculated">
       <Real/>
     </ScalarVariable>
-    <!-- index="15" -->
+    <!-- index="16" -->
     <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">
       <Real unit="kg" min="1e-6" max="10000.0" start="0.068"/>
     </ScalarVariable>
-    <!-- index="16" -->
+    <!-- index="17" -->
     <ScalarVariable name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed">
       <Real unit="m/s2" min="0.01" max="100.0" start="9.81"/>
     </ScalarVariable>
-    <!-- index="17" -->
+    <!-- index="18" -->
     <ScalarVariable name="Ct" valueReference="102" description="Thrust coefficient C_t (eq 9)" causality="parameter" variability="fixed">
       <Real unit="1" min="1e-9" max="1.0" start="0.0107"/>
     </ScalarVariable>
-    <!-- index="18" -->
+    <!-- index="19" -->
     <ScalarVariable name="Cq" valueReference="103" description="Torque coefficient C_q (rotor power n C_q rho A r^3 omega^3)" causality="parameter" variability="fixed">
       <Real unit="1" min="0.0" max="1.0" start="0.0007826375278505369"/>
     </ScalarVariable>
-    <!-- index="19" -->
+    <!-- index="20" -->
     <ScalarVariable name="rho" valueReference="104" description="Air density (constant, eq 16)" causality="parameter" variability="fixed">
       <Real unit="kg/m3" min="0.01" max="10.0" start="1.184"/>
     </ScalarVariable>
-    <!-- index="20" -->
+    <!-- index="21" -->
     <ScalarVariable name="r" valueReference="105" description="Propeller radius" causality="parameter" variability="fixed">
       <Real unit="m" min="0.0001" max="10.0" start="0.033"/>
     </ScalarVariable>
-    <!-- index="21" -->
+    <!-- index="22" -->
     <ScalarVariable name="omega_max" valueReference="106" description="Largest rotor speed" causality="parameter" variability="fixed">
       <Real unit="rad/s" min="1.0" max="1000000.0" start="2630.67"/>
     </ScalarVariable>
-    <!-- index="22" -->
+    <!-- index="23" -->
     <ScalarVariable name="omega_min" valueReference="107" description="Smallest rotor speed (0: rotors can stop)" causality="parameter" variability="fixed">
       <Real unit="rad/s" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index="23" -->
+    <!-- index="24" -->
     <ScalarVariable name="n_rotors" valueReference="108" description="Number of rotors" causality="parameter" variability="fixed">
       <Integer min="1" max="16" start="4"/>
     </ScalarVariable>
-    <!-- index="24" -->
+    <!-- index="25" -->
     <ScalarVariable name="eta" valueReference="109" description="Drive efficiency: electrical power = shaft power / eta" causality="parameter" variability="fixed">
       <Real unit="1" min="0.001" max="1.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index="25" -->
+    <!-- index="26" -->
     <ScalarVariable name="tau_motor" valueReference="110" description="Motor time constant (0: static motor map)" causality="parameter" variability="fixed">
       <Real unit="s" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
@@ -146,8 +151,8 @@
       <Unknown index="4"/>
       <Unknown index="5"/>
       <Unknown index="6"/>
-      <Unknown index="13"/>
       <Unknown index="14"/>
+      <Unknown index="15"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{897b8193-258c-0104-8edf-88081cb0110d}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{08da75e0-488b-1860-8467-b5f6dcdd9e5a}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized, energy optimal; Parrot Rolling Spider defaults)" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -27,6 +27,7 @@
       <Item name="minimum_energy" value="2" description="False-zero profile, soft touchdown (Section 6, corrected)"/>
       <Item name="velocity_penalized" value="3" description="Finite-horizon velocity-penalized optimum (Section 7, corrected)"/>
       <Item name="velocity_penalized_paper" value="4" description="Eq 58 as printed (Table 1&apos;s row; not an optimum)"/>
+      <Item name="energy_optimal" value="5" description="Minimum rotor energy (power c omega^3), Pontryagin&apos;s clipped rotor-speed ramp"/>
     </EnumerationType>
   </TypeDefinitions>
   <LogCategories>
@@ -49,7 +50,8 @@
     <Float64 name="h_end" valueReference="22" description="Altitude after the descent (0: landing on the ground)" causality="parameter" variability="fixed" declaredType="Length" min="0.0" max="10000.0" start="0.0"/>
     <Float64 name="t_start" valueReference="23" description="Start of the descent; h_start is held before it" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="1000000.0" start="0.0"/>
     <Float64 name="beta" valueReference="24" description="Weight of the energy term (0: the profile&apos;s default)" causality="parameter" variability="fixed" declaredType="Dimensionless" min="0.0" max="1.0" start="0.0"/>
-    <Float64 name="t_land" valueReference="25" description="Landing duration, velocity_penalized only (0: its optimum)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="86400.0" start="0.0"/>
+    <Float64 name="t_land" valueReference="25" description="Landing duration, velocity_penalized and energy_optimal (0: the optimum)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="86400.0" start="0.0"/>
+    <Float64 name="v_touchdown" valueReference="26" description="Largest touchdown speed, energy_optimal only (0: touch down at rest)" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="100.0" start="0.0"/>
     <Float64 name="duration" valueReference="30" description="Duration of the descent" causality="calculatedParameter" variability="fixed" initial="calculated" declaredType="Time"/>
     <Float64 name="beta_used" valueReference="31" description="The beta in use (0 for minimum_time)" causality="calculatedParameter" variability="fixed" initial="calculated"/>
     <Float64 name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed" declaredType="Mass" min="1e-6" max="10000.0" start="0.068"/>
