@@ -19,6 +19,13 @@ pub enum Command {
     Profiles(ProfilesArgs),
     /// Algorithm A1's beta for every altitude of the printed grid, beside the closed form.
     BetaTable(BetaTableArgs),
+    /// The least landing energy for each landing time from the minimum time to --t-max (the
+    /// energy-optimal profile, checked by clarabel), with every profile placed against it: CSV
+    /// and an SVG plot.
+    Pareto(ParetoArgs),
+    /// The energy-optimal landing time and energy for Algorithm A1's 91 altitudes (0.5-5 m),
+    /// with the saving against each classical profile, as text, CSV or a C header.
+    EnergyTable(EnergyTableArgs),
     /// A landing profile sampled on a time grid, as CSV (straight from the `landing` crate).
     ReferenceTrace(ReferenceTraceArgs),
     /// The plant flown open-loop under a thrust table, as CSV (straight from the `landing` crate).
@@ -421,6 +428,43 @@ pub struct ProfilesArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `pareto`.
+#[derive(Debug, clap::Args)]
+pub struct ParetoArgs {
+    /// Altitude at the start of the landing [m].
+    #[arg(long, default_value_t = 2.0)]
+    pub h_start: f64,
+    /// Longest landing time of the front [s].
+    #[arg(long, default_value_t = 3.0)]
+    pub t_max: f64,
+    /// Points on the front, 2..=10000.
+    #[arg(long, default_value_t = 60)]
+    pub points: usize,
+    /// Write the CSV here (default: stdout).
+    #[arg(long)]
+    pub csv: Option<std::path::PathBuf>,
+    /// Write the SVG plot here.
+    #[arg(long)]
+    pub svg: Option<std::path::PathBuf>,
+}
+
+/// Output format of the energy table.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum EnergyFormat {
+    /// Comma-separated values.
+    Csv,
+    /// A C99 header.
+    C,
+}
+
+/// Arguments of `energy-table`.
+#[derive(Debug, clap::Args)]
+pub struct EnergyTableArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = EnergyFormat::Csv)]
+    pub format: EnergyFormat,
 }
 
 /// Trajectory family of the beta search.

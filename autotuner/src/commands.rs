@@ -3,7 +3,7 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
+    ParetoArgs, ScenarioArgs, SensingArg, SimulateArgs, TuneArgs,
 };
 use crate::Failure;
 use autotuner::controller::{ControllerOptions, DerivativeOn, Feedforward, Gains};
@@ -408,6 +408,27 @@ fn write_files(files: &[(PathBuf, String)]) -> Result<(), Failure> {
         }
     }
     export::write_atomic(files).map_err(fail)
+}
+
+/// `pareto`.
+pub fn pareto(a: ParetoArgs) -> Result<(), Failure> {
+    let descent = landing::Descent::landing(a.h_start).map_err(|e| Failure::Usage(e.to_string()))?;
+    let p = autotuner::energy::pareto(&Vehicle::rolling_spider(), descent, a.points, a.t_max)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+    let csv = autotuner::energy::pareto_csv(&p);
+    let mut files: Vec<(PathBuf, String)> = Vec::new();
+    if let Some(svg) = &a.svg {
+        let title = format!(
+            "Least landing energy vs landing time from {} m (Rolling Spider)",
+            a.h_start
+        );
+        files.push((svg.clone(), plot::pareto_svg(&title, &p)));
+    }
+    match &a.csv {
+        Some(path) => files.push((path.clone(), csv)),
+        None => print!("{csv}"),
+    }
+    write_files(&files)
 }
 
 /// `evaluate`.

@@ -9,6 +9,7 @@ pub mod bench;
 pub mod beta_table;
 pub mod bundle;
 pub mod controller;
+pub mod energy;
 pub mod error;
 pub mod export;
 pub mod fmu;

@@ -3,9 +3,9 @@
 mod cli;
 mod commands;
 
-use autotuner::{beta_table, bundle, table1, traces};
+use autotuner::{beta_table, bundle, energy, table1, traces};
 use clap::Parser;
-use cli::{Cli, Command, FamilyArg, TableFormat};
+use cli::{Cli, Command, EnergyFormat, FamilyArg, TableFormat};
 use landing::beta::Family;
 use landing::{Descent, ProfileOptions, Vehicle};
 use std::process::ExitCode;
@@ -110,6 +110,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 ..landing::SensorConfig::rolling_spider()
             };
             print!("{}", traces::sensing_csv(config, &states).map_err(usage)?);
+        }
+        Command::Pareto(a) => commands::pareto(a)?,
+        Command::EnergyTable(a) => {
+            let rows = energy::altitude_table(&vehicle).map_err(|e| Failure::Run(e.to_string()))?;
+            match a.format {
+                EnergyFormat::Csv => print!("{}", energy::altitude_csv(&rows)),
+                EnergyFormat::C => print!("{}", energy::altitude_c_header(&rows)),
+            }
         }
         Command::Tune(a) => commands::tune(a)?,
         Command::Simulate(a) => commands::simulate(a)?,

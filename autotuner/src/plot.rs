@@ -224,6 +224,59 @@ pub fn figure13_svg(title: &str, trace: &Trace) -> String {
     s
 }
 
+/// The SVG of the energy-vs-landing-time front with every profile of Table 1 as a marker.
+pub fn pareto_svg(title: &str, p: &crate::energy::Pareto) -> String {
+    let h = TOP + PANEL_H + 60.0;
+    let t: Vec<f64> = p.front.iter().map(|f| f.t_land).collect();
+    let e: Vec<f64> = p.front.iter().map(|f| f.energy).collect();
+    let pt: Vec<f64> = p.profiles.iter().map(|r| r.energy_span).collect();
+    let pe: Vec<f64> = p.profiles.iter().map(|r| r.energy).collect();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h}" viewBox="0 0 {W} {h}" font-family="sans-serif">"#
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" font-size="14" text-anchor="middle">{}</text>"#,
+        W / 2.0,
+        escape(title)
+    );
+    let panel = Panel {
+        y0: TOP,
+        t: range([t.as_slice(), pt.as_slice()]),
+        v: range([e.as_slice(), pe.as_slice()]),
+    };
+    panel.axes(&mut s, "energy [J]");
+    panel.line(&mut s, &t, &e, "#1f77b4", "none");
+    for (r, (&x, &y)) in p.profiles.iter().zip(pt.iter().zip(&pe)) {
+        let _ = writeln!(
+            s,
+            r##"<circle cx="{:.1}" cy="{:.1}" r="4" fill="#d62728"/><text x="{:.1}" y="{:.1}" font-size="11">{}</text>"##,
+            panel.x(x),
+            panel.y(y),
+            panel.x(x) + 6.0,
+            panel.y(y) - 6.0,
+            escape(&format!("{} ({:.2} J)", r.profile, r.energy))
+        );
+    }
+    legend(
+        &mut s,
+        W - RIGHT - 230.0,
+        TOP + 16.0,
+        &[("least energy for the landing time", "#1f77b4", "none")],
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" font-size="12" text-anchor="middle">landing time [s]</text>"#,
+        (LEFT + W - RIGHT) / 2.0,
+        h - 8.0
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

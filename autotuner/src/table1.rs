@@ -54,6 +54,8 @@ pub struct Row {
     pub minimal_altitude: f64,
     /// Energy [J] until touchdown (eq 58, which lands only at its first zero: until z < 0.01 m).
     pub energy: f64,
+    /// The time [s] over which `energy` is counted: the duration (eq 58: the landing time).
+    pub energy_span: f64,
     /// The paper's landing time [s].
     pub paper_landing_time: Option<f64>,
     /// The paper's minimal altitude [m].
@@ -80,6 +82,7 @@ pub fn rows(vehicle: &Vehicle, descent: Descent, settings: Settings) -> landing:
                 landing_time: t_land,
                 minimal_altitude: minimal_altitude(p.as_ref(), settings.ts, settings.window)?,
                 energy: open_loop_energy(p.as_ref(), span, settings.energy_dt)?,
+                energy_span: span,
                 paper_landing_time: paper.map(|p| p.0),
                 paper_minimal_altitude: paper.map(|p| p.1),
             })

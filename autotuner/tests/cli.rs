@@ -766,11 +766,75 @@ fn simulate_into_a_missing_directory_fails_and_writes_nothing() {
 }
 
 #[test]
-fn profiles_json_has_four_rows() {
+fn profiles_json_has_a_row_with_energy_for_every_profile() {
     let r = run(&["profiles", "--json"]);
     assert_ok(&r);
     let v = json_of(&r.stdout);
-    assert_eq!(v.as_array().expect("array").len(), 4, "{v}");
+    let rows = v.as_array().expect("array");
+    assert_eq!(rows.len(), 5, "{v}");
+    let energy = |name: &str| {
+        rows.iter()
+            .find(|r| r["profile"] == name)
+            .and_then(|r| r["energy"].as_f64())
+            .unwrap_or_else(|| panic!("{name} in {v}"))
+    };
+    let best = energy("energy_optimal");
+    assert!((best - 3.627).abs() < 1e-3, "{best}");
+    for r in rows {
+        assert!(r["energy"].as_f64().expect("energy") >= best, "{r}");
+    }
+    assert!(best <= 0.6 * energy("minimum_energy"));
+}
+
+#[test]
+fn pareto_writes_csv_and_svg_together_or_not_at_all() {
+    let root = scratch();
+    let (csv, svg) = (root.path().join("front.csv"), root.path().join("front.svg"));
+    let r = run(&[
+        "pareto",
+        "--h-start",
+        "2",
+        "--points",
+        "8",
+        "--csv",
+        csv.to_str().expect("utf-8"),
+        "--svg",
+        svg.to_str().expect("utf-8"),
+    ]);
+    assert_ok(&r);
+    let text = fs::read_to_string(&csv).expect("csv");
+    assert!(
+        text.starts_with("kind,t_land_s,energy_j,energy_clarabel_j,duality_gap_j\n"),
+        "{text}"
+    );
+    assert_eq!(text.lines().filter(|l| l.starts_with("front,")).count(), 8);
+    assert!(text.contains("\nvelocity_penalized_paper,"));
+    let plot = fs::read_to_string(&svg).expect("svg");
+    assert!(plot.starts_with("<svg") && plot.trim_end().ends_with("</svg>") && plot.contains("minimum_energy ("));
+    let bad = run(&["pareto", "--t-max", "0.5"]);
+    assert_eq!(bad.code, 2, "{}", bad.stderr);
+    assert!(bad.stderr.contains("t_max"), "{}", bad.stderr);
+    let missing = root.path().join("no/such/dir/f.svg");
+    let r = run(&[
+        "pareto",
+        "--points",
+        "3",
+        "--csv",
+        csv.to_str().expect("utf-8"),
+        "--svg",
+        missing.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
+
+#[test]
+fn energy_table_as_csv_and_c() {
+    let r = run(&["energy-table", "--format", "csv"]);
+    assert_ok(&r);
+    assert_eq!(r.stdout.lines().count(), 92);
+    let r = run(&["energy-table", "--format", "c"]);
+    assert_ok(&r);
+    assert!(r.stdout.contains("ENERGY_OPTIMAL_TABLE[ENERGY_OPTIMAL_ROWS]"));
 }
 
 #[test]

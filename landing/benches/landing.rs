@@ -1,9 +1,10 @@
-//! Benchmarks: Algorithm A1 as printed against the closed form for the 91-altitude table, and
+//! Benchmarks: Algorithm A1 as printed against the closed form for the 91-altitude table, the
+//! energy-optimal solve of exitInitializationMode, and
 //! one plant step. Run with `cargo bench -p landing`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use landing::beta::{algorithm_a1, printed_heights, BetaTable, Family, Grid};
-use landing::{Plant, Vehicle};
+use landing::{build, Descent, Plant, ProfileKind, ProfileOptions, Vehicle};
 
 fn beta_table(c: &mut Criterion) {
     let v = Vehicle::rolling_spider();
@@ -16,6 +17,29 @@ fn beta_table(c: &mut Criterion) {
         });
         g.bench_function(format!("closed_form_{}", family.as_str()), |b| {
             b.iter(|| BetaTable::closed_form(&v, family, black_box(&printed_heights())).unwrap())
+        });
+    }
+    g.finish();
+}
+
+/// What the LandingReference FMU computes at exitInitializationMode for `energy_optimal`:
+/// `landing::build`, i.e. the Pontryagin solve (free time, a given time, a touchdown speed).
+fn energy_optimal_solve(c: &mut Criterion) {
+    let v = Vehicle::rolling_spider();
+    let d = Descent::landing(2.0).unwrap();
+    let mut g = c.benchmark_group("energy_optimal_exit_initialization");
+    for (name, t_land, v_touchdown) in [
+        ("free_time", None, None),
+        ("t_land_1.5", Some(1.5), None),
+        ("v_touchdown_0.3", None, Some(0.3)),
+    ] {
+        let options = ProfileOptions {
+            t_land,
+            v_touchdown,
+            ..ProfileOptions::default()
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| build(ProfileKind::EnergyOptimal, &v, black_box(d), options).unwrap())
         });
     }
     g.finish();
@@ -47,5 +71,5 @@ fn plant_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, beta_table, plant_step);
+criterion_group!(benches, beta_table, energy_optimal_solve, plant_step);
 criterion_main!(benches);
