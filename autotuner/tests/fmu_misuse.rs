@@ -16,6 +16,7 @@ const MASS: u32 = 100;
 const ETA: u32 = 109;
 const PROFILE: u32 = 20;
 const BETA: u32 = 24;
+const V_TOUCHDOWN: u32 = 26;
 const DURATION: u32 = 30;
 const S_Z: u32 = 1;
 const S_Z_EST: u32 = 6;
@@ -149,7 +150,18 @@ fn reference_misuse(r: &mut dyn Host) {
         "minimum_energy with beta below its edge is refused at initialisation"
     );
     assert!(r.reset());
-    assert!(!r.set_enum(PROFILE, 5), "profile 5 is outside 1..=4");
+    assert!(!r.set_enum(PROFILE, 6), "profile 6 is outside 1..=5");
+    assert!(r.reset());
+    assert!(r.set_enum(PROFILE, 5));
+    assert!(r.set(V_TOUCHDOWN, 50.0));
+    assert!(
+        !r.init(),
+        "energy_optimal touching down faster than a free fall is refused at initialisation"
+    );
+    assert!(r.reset());
+    assert!(r.set_enum(PROFILE, 1));
+    assert!(r.set(V_TOUCHDOWN, 0.5));
+    assert!(!r.init(), "v_touchdown on minimum_time is refused at initialisation");
     assert!(r.reset());
     assert!(r.set_enum(PROFILE, 2));
     assert!(r.init());
