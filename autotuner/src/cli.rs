@@ -19,6 +19,13 @@ pub enum Command {
     Profiles(ProfilesArgs),
     /// Algorithm A1's beta for every altitude of the printed grid, beside the closed form.
     BetaTable(BetaTableArgs),
+    /// The least landing energy for each landing time from the minimum time to --t-max (the
+    /// energy-optimal profile, checked by clarabel), with every profile placed against it: CSV
+    /// and an SVG plot.
+    Pareto(ParetoArgs),
+    /// The energy-optimal landing time and energy for Algorithm A1's 91 altitudes (0.5-5 m),
+    /// with the saving against each classical profile, as text, CSV or a C header.
+    EnergyTable(EnergyTableArgs),
     /// A landing profile sampled on a time grid, as CSV (straight from the `landing` crate).
     ReferenceTrace(ReferenceTraceArgs),
     /// The plant flown open-loop under a thrust table, as CSV (straight from the `landing` crate).
@@ -106,7 +113,7 @@ pub struct ScenarioArgs {
     /// The profile's beta (default: the profile's own).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// velocity_penalized landing duration [s] (default: its optimum).
+    /// velocity_penalized or energy_optimal landing duration [s] (default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
     /// Derivative on the error (vz_ref - vz, eq 60) or on the measurement (-vz, Simulink).
@@ -223,7 +230,8 @@ pub struct GainArgs {
 /// Arguments of `tune`.
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
-    /// Profiles to tune (repeatable; default: minimum_time, minimum_energy, velocity_penalized).
+    /// Profiles to tune (repeatable; default: minimum_time, minimum_energy, velocity_penalized,
+    /// energy_optimal).
     #[arg(long = "profile")]
     pub profiles: Vec<landing::ProfileKind>,
     #[command(flatten)]
@@ -295,7 +303,7 @@ pub enum GainSpaceArg {
 /// Arguments of `schedule`.
 #[derive(Debug, clap::Args)]
 pub struct ScheduleArgs {
-    /// Profiles (repeatable; default: the three corrected ones).
+    /// Profiles (repeatable; default: the ones `tune` tunes, energy_optimal included).
     #[arg(long = "profile")]
     pub profiles: Vec<landing::ProfileKind>,
     #[command(flatten)]
@@ -468,7 +476,8 @@ pub struct BundleArgs {
 /// Arguments of `reference-trace`.
 #[derive(Debug, clap::Args)]
 pub struct ReferenceTraceArgs {
-    /// The profile: minimum_time, minimum_energy, velocity_penalized or velocity_penalized_paper.
+    /// The profile: minimum_time, minimum_energy, velocity_penalized, velocity_penalized_paper
+    /// or energy_optimal.
     #[arg(long)]
     pub profile: landing::ProfileKind,
     /// Altitude at the start of the descent [m].
@@ -483,9 +492,12 @@ pub struct ReferenceTraceArgs {
     /// Weight beta (default: the profile's).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// Landing duration [s] (velocity_penalized only; default: its optimum).
+    /// Landing duration [s] (velocity_penalized and energy_optimal; default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
+    /// Largest touchdown speed [m/s] (energy_optimal only; default 0: at rest).
+    #[arg(long)]
+    pub v_touchdown: Option<f64>,
     /// Sampling period [s].
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
@@ -549,6 +561,43 @@ pub struct ProfilesArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `pareto`.
+#[derive(Debug, clap::Args)]
+pub struct ParetoArgs {
+    /// Altitude at the start of the landing [m].
+    #[arg(long, default_value_t = 2.0)]
+    pub h_start: f64,
+    /// Longest landing time of the front [s].
+    #[arg(long, default_value_t = 3.0)]
+    pub t_max: f64,
+    /// Points on the front, 2..=10000.
+    #[arg(long, default_value_t = 60)]
+    pub points: usize,
+    /// Write the CSV here (default: stdout).
+    #[arg(long)]
+    pub csv: Option<std::path::PathBuf>,
+    /// Write the SVG plot here.
+    #[arg(long)]
+    pub svg: Option<std::path::PathBuf>,
+}
+
+/// Output format of the energy table.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum EnergyFormat {
+    /// Comma-separated values.
+    Csv,
+    /// A C99 header.
+    C,
+}
+
+/// Arguments of `energy-table`.
+#[derive(Debug, clap::Args)]
+pub struct EnergyTableArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = EnergyFormat::Csv)]
+    pub format: EnergyFormat,
 }
 
 /// Trajectory family of the beta search.

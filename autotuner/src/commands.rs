@@ -3,8 +3,8 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg, SimulateArgs, TuneArgs,
-    WorstArg,
+    GainSpaceArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg, SimulateArgs,
+    TuneArgs, WorstArg,
 };
 use crate::Failure;
 use autotuner::error::Error;
@@ -157,9 +157,10 @@ fn gains_of(g: &GainArgs) -> Result<Option<Gains>, Failure> {
     }
 }
 
-fn profiles_or_default(p: &[ProfileKind]) -> Vec<ProfileKind> {
+/// `p`, or `default` when no profile was given.
+fn profiles_or(p: &[ProfileKind], default: &[ProfileKind]) -> Vec<ProfileKind> {
     if p.is_empty() {
-        ProfileKind::CORRECTED.to_vec()
+        default.to_vec()
     } else {
         p.to_vec()
     }
@@ -304,7 +305,7 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
 
 /// `tune`.
 pub fn tune(a: TuneArgs) -> Result<(), Failure> {
-    let kinds = profiles_or_default(&a.profiles);
+    let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
     for &k in &kinds {
         scenario(k, &a.scenario)?;
@@ -400,7 +401,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
 
 /// `schedule`.
 pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
-    let kinds = profiles_or_default(&a.profiles);
+    let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
     let grid = autotuner::schedule::altitudes(a.altitudes.0, a.altitudes.1, a.alt_step).map_err(fail)?;
     for &k in &kinds {
@@ -565,12 +566,33 @@ fn write_files(files: &[(PathBuf, String)]) -> Result<(), Failure> {
     export::write_atomic(files).map_err(fail)
 }
 
+/// `pareto`.
+pub fn pareto(a: ParetoArgs) -> Result<(), Failure> {
+    let descent = landing::Descent::landing(a.h_start).map_err(|e| Failure::Usage(e.to_string()))?;
+    let p = autotuner::energy::pareto(&Vehicle::rolling_spider(), descent, a.points, a.t_max)
+        .map_err(|e| Failure::Usage(e.to_string()))?;
+    let csv = autotuner::energy::pareto_csv(&p);
+    let mut files: Vec<(PathBuf, String)> = Vec::new();
+    if let Some(svg) = &a.svg {
+        let title = format!(
+            "Least landing energy vs landing time from {} m (Rolling Spider)",
+            a.h_start
+        );
+        files.push((svg.clone(), plot::pareto_svg(&title, &p)));
+    }
+    match &a.csv {
+        Some(path) => files.push((path.clone(), csv)),
+        None => print!("{csv}"),
+    }
+    write_files(&files)
+}
+
 /// `evaluate`.
 pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
     let given = gains_of(&a.gains)?;
     let backend = backend(&a.backend, false)?;
     let mut out = Vec::new();
-    for kind in profiles_or_default(&a.profiles) {
+    for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
         let gains = match given.or_else(|| tune::paper_gains(kind)) {
             Some(g) => g,
             None => {

@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod beta_table;
 pub mod bundle;
+pub mod energy;
 pub mod error;
 pub mod export;
 pub mod fmu;

@@ -14,7 +14,7 @@ pub fn paper_value(kind: ProfileKind) -> Option<(f64, f64)> {
         ProfileKind::MinimumTime => Some((0.871, 4.4409e-17)),
         ProfileKind::MinimumEnergy => Some((1.768, 5.4839e-9)),
         ProfileKind::VelocityPenalizedPaper => Some((3.317, 2.5135e-3)),
-        ProfileKind::VelocityPenalized => None,
+        ProfileKind::VelocityPenalized | ProfileKind::EnergyOptimal => None,
     }
 }
 
@@ -54,13 +54,15 @@ pub struct Row {
     pub minimal_altitude: f64,
     /// Energy [J] until touchdown (eq 58, which lands only at its first zero: until z < 0.01 m).
     pub energy: f64,
+    /// The time [s] over which `energy` is counted: the duration (eq 58: the landing time).
+    pub energy_span: f64,
     /// The paper's landing time [s].
     pub paper_landing_time: Option<f64>,
     /// The paper's minimal altitude [m].
     pub paper_minimal_altitude: Option<f64>,
 }
 
-/// Computes the four rows for `descent`.
+/// Computes a row for every profile of [`ProfileKind::ALL`] for `descent`.
 pub fn rows(vehicle: &Vehicle, descent: Descent, settings: Settings) -> landing::Result<Vec<Row>> {
     ProfileKind::ALL
         .iter()
@@ -80,6 +82,7 @@ pub fn rows(vehicle: &Vehicle, descent: Descent, settings: Settings) -> landing:
                 landing_time: t_land,
                 minimal_altitude: minimal_altitude(p.as_ref(), settings.ts, settings.window)?,
                 energy: open_loop_energy(p.as_ref(), span, settings.energy_dt)?,
+                energy_span: span,
                 paper_landing_time: paper.map(|p| p.0),
                 paper_minimal_altitude: paper.map(|p| p.1),
             })
@@ -121,6 +124,7 @@ pub fn format_text(rows: &[Row], descent: &Descent) -> String {
     s.push_str(
         "\nThe paper's velocity-penalized row was computed from eq 58 as printed (velocity_penalized_paper);\n\
          velocity_penalized is the corrected finite-horizon optimum, which the paper does not tabulate.\n\
+         energy_optimal minimises the rotor energy itself (the paper's minimum_energy minimises the integral of u^2).\n\
          Energy: rotor power through landing::plant until touchdown (eq 58: until z < 0.01 m).\n",
     );
     s
