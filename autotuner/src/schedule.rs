@@ -69,6 +69,9 @@ fn lerp(a: f64, b: f64, w: f64) -> f64 {
 impl Schedule {
     /// The gains at start altitude `h` [m]: linear between grid points, the end points' gains
     /// outside the grid.
+    ///
+    /// # Panics
+    /// If the schedule has no points ([`build`] always gives two or more).
     pub fn lookup(&self, h: f64) -> Gains {
         let p = &self.points;
         let last = p.len() - 1;
