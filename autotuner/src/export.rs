@@ -45,20 +45,30 @@ pub const PSC_POSZ_P_RANGE: (f64, f64) = (1.0, 3.0);
 /// ArduPilot's documented range of PSC_VELZ_P [1/s].
 pub const PSC_VELZ_P_RANGE: (f64, f64) = (1.0, 8.0);
 
-/// Warnings for the `values` (name, value, documented range) of `firmware` outside their ranges
-/// (with 1e-9 relative slack: a gain tuned on the PX4 box's face maps back with round-off).
-fn range_warnings(profile: ProfileKind, firmware: &str, values: &[(&str, f64, (f64, f64))]) -> Vec<String> {
+/// Warnings for the `values` (name, value, documented range, which part of the loop it is) of
+/// `firmware` outside their ranges (with 1e-9 relative slack: a gain tuned on the PX4 box's face
+/// maps back with round-off).
+fn range_warnings(profile: ProfileKind, firmware: &str, values: &[(&str, f64, (f64, f64), &str)]) -> Vec<String> {
     values
         .iter()
-        .filter(|(_, v, (lo, hi))| {
+        .filter(|(_, v, (lo, hi), _)| {
             let slack = 1e-9 * hi;
             !(v.is_finite() && *v >= lo - slack && *v <= hi + slack)
         })
-        .map(|(name, v, (lo, hi))| {
-            format!("{profile}: {name} = {v:.6} is outside {firmware}'s documented range [{lo}, {hi}]")
+        .map(|(name, v, (lo, hi), part)| {
+            let side = if v > hi { "above" } else { "below" };
+            format!(
+                "{profile}: {name} = {v:.6} is outside {firmware}'s documented range [{lo}, {hi}]: the tuned {part} \
+                 is {side} what the firmware's cascade allows (written anyway; `tune --gain-space px4` keeps \
+                 PX4's ranges)"
+            )
         })
         .collect()
 }
+
+/// The two halves of the cascade, for the warnings.
+const POSITION: &str = "position loop (Kp/Kd)";
+const VELOCITY: &str = "velocity loop (Kd/m)";
 
 /// One profile's tuned gains with their evaluation, and Table 2's gains evaluated the same way.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -321,8 +331,8 @@ pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>)
         row.profile,
         "PX4",
         &[
-            ("MPC_Z_P", zp, MPC_Z_P_RANGE),
-            ("MPC_Z_VEL_P_ACC", vp, MPC_Z_VEL_P_ACC_RANGE),
+            ("MPC_Z_P", zp, MPC_Z_P_RANGE, POSITION),
+            ("MPC_Z_VEL_P_ACC", vp, MPC_Z_VEL_P_ACC_RANGE, VELOCITY),
         ],
     );
     let mut s = String::new();
@@ -347,8 +357,8 @@ pub fn to_ardupilot_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<St
         row.profile,
         "ArduPilot",
         &[
-            ("PSC_POSZ_P", pos, PSC_POSZ_P_RANGE),
-            ("PSC_VELZ_P", vel, PSC_VELZ_P_RANGE),
+            ("PSC_POSZ_P", pos, PSC_POSZ_P_RANGE, POSITION),
+            ("PSC_VELZ_P", vel, PSC_VELZ_P_RANGE, VELOCITY),
         ],
     );
     let mut s = String::new();
