@@ -1,8 +1,8 @@
 """The tuner's closed loop driven from Python by fmpy over the same FMUs.
 
 `Loop` is an independent implementation of the autotuner's master loop, PID and cost
-(autotuner/src/sim.rs, controller.rs, objective.rs): controller on the sensing estimate (or the
-exact state in the ideal loop) -> plant input -> plant step, sensing step on the plant's held
+(autotuner/src/cosim/sim.rs, landing/src/control.rs, autotuner/src/tuning/objective.rs):
+controller on the sensing estimate (or the exact state in the ideal loop) -> plant input -> plant step, sensing step on the plant's held
 outputs, reference step, at dt = 5 ms; derivative on the error, conditional-integration
 anti-windup, output clamped. test_fmpy_loop.py checks that it reproduces `autotuner simulate`
 and `autotuner evaluate`; run this file as a script to time it against `autotuner bench` (the

@@ -1,24 +1,22 @@
 //! # autotuner
 //!
 //! Tunes the altitude controller of a multirotor to track optimal landing profiles: it loads the
-//! QuadrotorPlant and LandingReference FMUs, closes the loop, searches the gains, and writes
-//! gain tables for firmware. It also recomputes the paper's Table 1 and beta table from the
-//! `landing` crate.
+//! QuadrotorPlant, LandingReference and AltitudeSensing FMUs, closes the loop, searches the
+//! gains, and writes gain tables for firmware. It also recomputes the paper's Table 1 and beta
+//! table from the `landing` crate.
+//!
+//! The folders follow the data flow: [`cosim`] (FMUs and the master loop) -> [`tuning`]
+//! (scenario -> objective -> optimiser) -> [`export`] (tables, firmware files, plots); [`tables`]
+//! holds the paper's numbers computed from `landing` directly. The modules are re-exported at the
+//! top so that `autotuner::sim`, `autotuner::tune`, ... name them without their stage.
 
-pub mod bench;
-pub mod beta_table;
-pub mod bundle;
-pub mod energy;
+pub mod cosim;
 pub mod error;
 pub mod export;
-pub mod fmu;
-pub mod objective;
-pub mod plot;
-pub mod robust;
-pub mod scenario;
-pub mod scenario_set;
-pub mod schedule;
-pub mod sim;
-pub mod table1;
-pub mod traces;
-pub mod tune;
+pub mod tables;
+pub mod tuning;
+
+pub use cosim::{bench, bundle, fmu, sim};
+pub use export::plot;
+pub use tables::{beta_table, energy, table1, traces};
+pub use tuning::{objective, robust, scenario, scenario_set, schedule, tune};

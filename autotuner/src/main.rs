@@ -1,10 +1,10 @@
 //! `autotuner`: see `autotuner --help`. Exit codes: 0 success, 1 failure, 2 bad usage.
 
 mod cli;
-mod commands;
 
 use autotuner::{beta_table, bundle, energy, table1, traces};
 use clap::Parser;
+use cli::commands;
 use cli::{Cli, Command, EnergyFormat, FamilyArg, TableFormat};
 use landing::beta::Family;
 use landing::{Descent, ProfileOptions, Vehicle};

@@ -26,6 +26,8 @@
 //! exported; the acceleration loop's gains depend on the motors' throttle curve and are left
 //! to the vehicle's own tuning.
 
+pub mod plot;
+
 use crate::error::{Error, Result};
 use crate::objective::Evaluation;
 use crate::sim::BackendInfo;

@@ -1,4 +1,7 @@
-//! The command line: clap definitions only; each subcommand calls the library.
+//! The command line: the clap definitions here, and in [`commands`] the body of each subcommand
+//! (arguments -> library calls -> output).
+
+pub mod commands;
 
 use clap::{Parser, Subcommand, ValueEnum};
 

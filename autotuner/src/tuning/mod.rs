@@ -1,0 +1,9 @@
+//! Tuning, top-down: the scenario (and scenario sets) -> the objective (runs, cost, aggregate)
+//! -> the optimiser (argmin, multi-start, rayon) -> robust validation and the gain schedule.
+
+pub mod objective;
+pub mod robust;
+pub mod scenario;
+pub mod scenario_set;
+pub mod schedule;
+pub mod tune;
