@@ -162,13 +162,8 @@ fn legend(s: &mut String, x: f64, y: f64, items: &[(&str, &str, &str)]) {
     }
 }
 
-/// The SVG document of `trace` with `title`.
-pub fn figure13_svg(title: &str, trace: &Trace) -> String {
-    let h = TOP + 2.0 * PANEL_H + GAP + 40.0;
-    let trange = match (trace.t.first(), trace.t.last()) {
-        (Some(&a), Some(&b)) if b > a => (a, b),
-        _ => (0.0, 1.0),
-    };
+/// The opening of an SVG document of height `h` [px]: white background and the title.
+fn document_start(title: &str, h: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -181,6 +176,17 @@ pub fn figure13_svg(title: &str, trace: &Trace) -> String {
         W / 2.0,
         escape(title)
     );
+    s
+}
+
+/// The SVG document of `trace` with `title`.
+pub fn figure13_svg(title: &str, trace: &Trace) -> String {
+    let h = TOP + 2.0 * PANEL_H + GAP + 40.0;
+    let trange = match (trace.t.first(), trace.t.last()) {
+        (Some(&a), Some(&b)) if b > a => (a, b),
+        _ => (0.0, 1.0),
+    };
+    let mut s = document_start(title, h);
     let top = Panel {
         y0: TOP,
         t: trange,
@@ -231,18 +237,7 @@ pub fn pareto_svg(title: &str, p: &crate::energy::Pareto) -> String {
     let e: Vec<f64> = p.front.iter().map(|f| f.energy).collect();
     let pt: Vec<f64> = p.profiles.iter().map(|r| r.energy_span).collect();
     let pe: Vec<f64> = p.profiles.iter().map(|r| r.energy).collect();
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{h}" viewBox="0 0 {W} {h}" font-family="sans-serif">"#
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="22" font-size="14" text-anchor="middle">{}</text>"#,
-        W / 2.0,
-        escape(title)
-    );
+    let mut s = document_start(title, h);
     let panel = Panel {
         y0: TOP,
         t: range([t.as_slice(), pt.as_slice()]),
