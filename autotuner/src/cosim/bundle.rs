@@ -166,9 +166,14 @@ pub fn bundle(workspace: &Path) -> Result<Vec<PathBuf>, String> {
     for f in FMUS {
         build.args(["-p", f.package]);
     }
-    let status = build.status().map_err(|e| format!("cannot run cargo: {e}"))?;
-    if !status.success() {
-        return Err(format!("cargo build of the FMU libraries failed ({status})"));
+    // Quiet builds print only errors; they go into the error message, whole.
+    let out = build.output().map_err(|e| format!("cannot run cargo: {e}"))?;
+    if !out.status.success() {
+        return Err(format!(
+            "cargo build of the FMU libraries failed ({}):\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim_end()
+        ));
     }
     let mut written = Vec::new();
     for f in FMUS {
@@ -293,6 +298,7 @@ mod tests {
         std::thread::sleep(std::time::Duration::from_millis(20));
         fs::create_dir_all(ws.path().join("landing")).expect("mkdir");
         fs::write(ws.path().join("landing").join("lib.rs"), "").expect("write");
-        assert!(ensure(ws.path(), true).is_err(), "a stale bundle must be rebuilt");
+        let e = ensure(ws.path(), true).expect_err("a stale bundle must be rebuilt");
+        assert!(e.contains("cargo build of the FMU libraries failed"), "{e}");
     }
 }
