@@ -1569,3 +1569,330 @@ fn foreign_instance_pointers_are_refused() {
         fmi2FreeInstance(c);
     }
 }
+
+// ---------------------------------------------------------------- the C-API fuzzer
+
+/// The fuzzer's choices, from the garbage test's seeded generator.
+impl Rng {
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+    fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
+        xs[self.below(xs.len() as u64) as usize]
+    }
+}
+
+/// Values a careless or hostile host passes.
+const NASTY: [f64; 10] = [
+    0.0,
+    1.0,
+    -1.0,
+    0.005,
+    1e300,
+    -1e300,
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::MIN_POSITIVE,
+];
+
+/// Value references: every real one, unknown ones, the extremes.
+const VRS: [u32; 15] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 4242, u32::MAX];
+
+/// Calls per fuzz run in the test suite (`FMI_SLAVE_FUZZ_CALLS` overrides it for long local
+/// runs).
+fn fuzz_calls() -> u64 {
+    std::env::var("FMI_SLAVE_FUZZ_CALLS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20_000)
+}
+
+/// Random FMI 2.0 calls with random arguments (NULL arrays with counts, NaN and infinite
+/// values, wrong states, unknown value references, garbage serialized states), arrays always
+/// as long as their counts say: every call answers a status below Fatal, every non-OK status
+/// is logged, and every 50 calls a reset brings the instance back to a normal step.
+fn fuzz2(seed: u64, calls: u64) -> u64 {
+    let name = format!("fuzz2-{seed}");
+    let c = ready2(&name);
+    let mut rng = Rng(seed | 1);
+    let mut t = 0.0;
+    let mut states: Vec<fmi2FMUstate> = Vec::new();
+    let mut failures = 0u64;
+    // SAFETY: every pointer passed is NULL or valid for the count passed with it; the instance
+    // and the FMU states are live ones of this library; one thread per instance.
+    unsafe {
+        for k in 0..calls {
+            let vr = rng.pick(&VRS);
+            let status = match rng.below(14) {
+                0 => {
+                    let t0 = rng.pick(&[t, t, t, f64::NAN, t + 1.0, -1.0]);
+                    let h = rng.pick(&[0.005, 0.005, 0.0, -0.005, f64::NAN, f64::INFINITY, 1e300]);
+                    let s = fmi2DoStep(c, t0, h, 1);
+                    if s == fmi2Status_fmi2OK {
+                        t = t0 + h;
+                    }
+                    s
+                }
+                1 => {
+                    let x = rng.pick(&NASTY);
+                    fmi2SetReal(c, &vr, 1, &x)
+                }
+                2 => {
+                    let vrs = [vr, rng.pick(&VRS), rng.pick(&VRS)];
+                    let mut out = [0.0; 3];
+                    fmi2GetReal(c, vrs.as_ptr(), 3, out.as_mut_ptr())
+                }
+                3 => {
+                    let x = rng.next() as i32;
+                    fmi2SetInteger(c, &vr, 1, &x)
+                }
+                4 => {
+                    let mut x = 0;
+                    fmi2GetInteger(c, &vr, 1, &mut x)
+                }
+                5 => {
+                    let b = rng.below(3) as i32;
+                    fmi2SetBoolean(c, &vr, 1, &b)
+                }
+                6 => match rng.below(4) {
+                    0 => fmi2EnterInitializationMode(c),
+                    1 => fmi2ExitInitializationMode(c),
+                    2 => fmi2Terminate(c),
+                    _ => fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0),
+                },
+                7 => {
+                    t = 0.0;
+                    fmi2Reset(c)
+                }
+                8 => {
+                    let mut s: fmi2FMUstate = null_mut();
+                    let st = fmi2GetFMUstate(c, &mut s);
+                    if st == fmi2Status_fmi2OK && states.len() < 16 {
+                        states.push(s);
+                    } else if st == fmi2Status_fmi2OK {
+                        fmi2FreeFMUstate(c, &mut s);
+                    }
+                    st
+                }
+                9 => match states.len() {
+                    0 => fmi2SetFMUstate(c, null_mut()),
+                    n => fmi2SetFMUstate(c, states[rng.below(n as u64) as usize]),
+                },
+                10 => {
+                    let mut s = match states.len() {
+                        0 => null_mut(),
+                        n => states.swap_remove(rng.below(n as u64) as usize),
+                    };
+                    fmi2FreeFMUstate(c, &mut s)
+                }
+                11 => {
+                    let n = rng.below(300) as usize;
+                    let bytes: Vec<fmi2Byte> = (0..n).map(|_| rng.next() as fmi2Byte).collect();
+                    let mut s: fmi2FMUstate = null_mut();
+                    let st = fmi2DeSerializeFMUstate(c, bytes.as_ptr(), n, &mut s);
+                    if st == fmi2Status_fmi2OK {
+                        fmi2FreeFMUstate(c, &mut s);
+                    }
+                    st
+                }
+                12 => {
+                    let mut out = [0.0; 2];
+                    match rng.below(3) {
+                        0 => fmi2GetReal(c, null(), 2, out.as_mut_ptr()),
+                        1 => fmi2GetReal(c, VRS.as_ptr(), 2, null_mut()),
+                        _ => fmi2SetReal(c, null(), 0, null()),
+                    }
+                }
+                _ => match states.last() {
+                    Some(&s) => {
+                        let mut size = 0;
+                        let st = fmi2SerializedFMUstateSize(c, s, &mut size);
+                        if st != fmi2Status_fmi2OK {
+                            st
+                        } else {
+                            let mut buf = vec![0 as fmi2Byte; size];
+                            fmi2SerializeFMUstate(c, s, buf.as_mut_ptr(), size)
+                        }
+                    }
+                    None => fmi2SerializedFMUstateSize(c, null_mut(), null_mut()),
+                },
+            };
+            assert!(
+                status <= fmi2Status_fmi2Error,
+                "seed {seed}, call {k}: status {status} (Fatal or worse)"
+            );
+            failures += u64::from(status != fmi2Status_fmi2OK && status != fmi2Status_fmi2Warning);
+            if k % 50 == 49 {
+                assert_eq!(fmi2Reset(c), fmi2Status_fmi2OK, "seed {seed}, call {k}: reset");
+                assert_eq!(fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), fmi2Status_fmi2OK);
+                assert_eq!(fmi2EnterInitializationMode(c), fmi2Status_fmi2OK);
+                assert_eq!(fmi2ExitInitializationMode(c), fmi2Status_fmi2OK);
+                assert_eq!(fmi2DoStep(c, 0.0, 0.005, 1), fmi2Status_fmi2OK, "seed {seed}, call {k}");
+                t = 0.005;
+            }
+        }
+        // FreeInstance frees the states still held.
+        fmi2FreeInstance(c);
+    }
+    let logged = logs2(&name).len() as u64;
+    LINES.lock().unwrap().retain(|(n, _, _)| *n != name);
+    assert!(
+        logged >= failures,
+        "seed {seed}: {failures} non-OK statuses, {logged} log lines"
+    );
+    failures
+}
+
+/// The FMI 3.0 counterpart of [`fuzz2`].
+fn fuzz3(seed: u64, calls: u64) -> u64 {
+    let log = Log3::default();
+    let i = ready3(&log);
+    let mut rng = Rng(seed | 1);
+    let mut t = 0.0;
+    let mut states: Vec<fmi3FMUState> = Vec::new();
+    let mut failures = 0u64;
+    let mut logged = 0u64;
+    // SAFETY: as in `fuzz2`.
+    unsafe {
+        for k in 0..calls {
+            let vr = rng.pick(&VRS);
+            let status = match rng.below(14) {
+                0 => {
+                    let t0 = rng.pick(&[t, t, t, f64::NAN, t + 1.0, -1.0]);
+                    let h = rng.pick(&[0.005, 0.005, 0.0, -0.005, f64::NAN, f64::INFINITY, 1e300]);
+                    let s = step3(i, t0, h);
+                    if s == fmi3Status_fmi3OK {
+                        t = t0 + h;
+                    }
+                    s
+                }
+                1 => {
+                    let x = rng.pick(&NASTY);
+                    fmi3SetFloat64(i, &vr, 1, &x, 1)
+                }
+                2 => {
+                    let vrs = [vr, rng.pick(&VRS), rng.pick(&VRS)];
+                    let mut out = [0.0; 3];
+                    fmi3GetFloat64(i, vrs.as_ptr(), 3, out.as_mut_ptr(), 3)
+                }
+                3 => {
+                    let x = rng.next() as i32;
+                    fmi3SetInt32(i, &vr, 1, &x, 1)
+                }
+                4 => {
+                    let mut x = 0i64;
+                    fmi3GetInt64(i, &vr, 1, &mut x, 1)
+                }
+                5 => {
+                    let b = rng.below(2) == 1;
+                    fmi3SetBoolean(i, &vr, 1, &b, 1)
+                }
+                6 => match rng.below(3) {
+                    0 => fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+                    1 => fmi3ExitInitializationMode(i),
+                    _ => fmi3Terminate(i),
+                },
+                7 => {
+                    t = 0.0;
+                    fmi3Reset(i)
+                }
+                8 => {
+                    let mut s: fmi3FMUState = null_mut();
+                    let st = fmi3GetFMUState(i, &mut s);
+                    if st == fmi3Status_fmi3OK && states.len() < 16 {
+                        states.push(s);
+                    } else if st == fmi3Status_fmi3OK {
+                        fmi3FreeFMUState(i, &mut s);
+                    }
+                    st
+                }
+                9 => match states.len() {
+                    0 => fmi3SetFMUState(i, null_mut()),
+                    n => fmi3SetFMUState(i, states[rng.below(n as u64) as usize]),
+                },
+                10 => {
+                    let mut s = match states.len() {
+                        0 => null_mut(),
+                        n => states.swap_remove(rng.below(n as u64) as usize),
+                    };
+                    fmi3FreeFMUState(i, &mut s)
+                }
+                11 => {
+                    let n = rng.below(300) as usize;
+                    let bytes: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+                    let mut s: fmi3FMUState = null_mut();
+                    let st = fmi3DeserializeFMUState(i, bytes.as_ptr(), n, &mut s);
+                    if st == fmi3Status_fmi3OK {
+                        fmi3FreeFMUState(i, &mut s);
+                    }
+                    st
+                }
+                12 => {
+                    let mut out = [0.0; 2];
+                    match rng.below(3) {
+                        0 => fmi3GetFloat64(i, null(), 2, out.as_mut_ptr(), 2),
+                        1 => fmi3GetFloat64(i, VRS.as_ptr(), 2, null_mut(), 2),
+                        _ => fmi3GetFloat64(i, VRS.as_ptr(), 2, out.as_mut_ptr(), 1),
+                    }
+                }
+                _ => match states.last() {
+                    Some(&s) => {
+                        let mut size = 0;
+                        let st = fmi3SerializedFMUStateSize(i, s, &mut size);
+                        if st != fmi3Status_fmi3OK {
+                            st
+                        } else {
+                            let mut buf = vec![0u8; size];
+                            fmi3SerializeFMUState(i, s, buf.as_mut_ptr(), size)
+                        }
+                    }
+                    None => fmi3SerializedFMUStateSize(i, null_mut(), null_mut()),
+                },
+            };
+            assert!(
+                status <= fmi3Status_fmi3Error,
+                "seed {seed}, call {k}: status {status} (Fatal or worse)"
+            );
+            failures += u64::from(status != fmi3Status_fmi3OK && status != fmi3Status_fmi3Warning);
+            if k % 50 == 49 {
+                assert_eq!(fmi3Reset(i), fmi3Status_fmi3OK, "seed {seed}, call {k}: reset");
+                assert_eq!(
+                    fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+                    fmi3Status_fmi3OK
+                );
+                assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+                assert_eq!(step3(i, 0.0, 0.005), fmi3Status_fmi3OK, "seed {seed}, call {k}");
+                t = 0.005;
+                // Count and drop the log so far (it would grow without bound on long runs).
+                let mut l = log.lock().unwrap();
+                logged += l.len() as u64;
+                l.clear();
+            }
+        }
+        fmi3FreeInstance(i);
+    }
+    logged += log.lock().unwrap().len() as u64;
+    assert!(
+        logged >= failures,
+        "seed {seed}: {failures} non-OK statuses, {logged} log lines"
+    );
+    failures
+}
+
+#[test]
+fn fuzzed_call_sequences_never_crash_and_always_recover() {
+    let calls = fuzz_calls();
+    let t0 = std::time::Instant::now();
+    let mut failures = 0;
+    for seed in [1u64, 2, 3] {
+        failures += fuzz2(seed, calls);
+        failures += fuzz3(seed, calls);
+    }
+    eprintln!(
+        "fuzz: {} calls in {:.2} s, {failures} refused with a logged error",
+        6 * calls,
+        t0.elapsed().as_secs_f64()
+    );
+    assert!(failures > calls, "the fuzzer must hit errors, not only the happy path");
+}
