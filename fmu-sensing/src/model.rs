@@ -171,12 +171,6 @@ impl Default for AltitudeSensing {
     }
 }
 
-impl AltitudeSensing {
-    fn output(&self) -> SensingOutput {
-        self.chain.output()
-    }
-}
-
 impl Model for AltitudeSensing {
     const INFO: ModelInfo = ModelInfo {
         model_name: "AltitudeSensing",
@@ -194,7 +188,7 @@ impl Model for AltitudeSensing {
 
     fn get(&self, vr: u32) -> Value {
         let c = &self.config;
-        let out = self.output();
+        let out = self.chain.output();
         let x = match vr {
             vr::Z => self.input[0],
             vr::VZ => self.input[1],
@@ -298,10 +292,8 @@ impl Model for AltitudeSensing {
             sonar_noise: sonar_noise?,
             sonar_min: sonar_min?,
             accel_noise: accel_noise?,
-            delay: usize::try_from(delay)
-                .ok()
-                .filter(|d| (1..=landing::sensing::MAX_DELAY).contains(d))
-                .ok_or_else(|| StateError(format!("delay {delay} is out of range")))?,
+            // The range is checked with the rest by `validate` below.
+            delay: usize::try_from(delay).map_err(|_| StateError(format!("delay {delay} is out of range")))?,
             process_noise: process_noise?,
             measurement_noise: measurement_noise?,
             outlier_max: outlier_max?,

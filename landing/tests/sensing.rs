@@ -163,12 +163,13 @@ fn same_seed_same_noise_other_seed_other_noise() {
     };
     assert_eq!(draw(3), draw(3));
     assert_ne!(draw(3), draw(4));
-    // Value stability across platforms and versions: the first draws of seed 0, pinned.
-    let mut n = Noise::new(0);
-    let first = n.pair();
-    let again = Noise::new(0).pair();
-    assert_eq!(first.0.to_bits(), again.0.to_bits());
-    assert!(first.0.is_finite() && first.1.is_finite());
+    // Value stability across platforms and versions: the first pair of seed 0, pinned to the
+    // bit (ChaCha8 is value-stable and `libm` is pure Rust, so this holds on every platform).
+    let (a, b) = Noise::new(0).pair();
+    assert_eq!(
+        (a.to_bits(), b.to_bits()),
+        (0xbff8_9193_cdcc_1332, 0x3fd5_5ec3_9a6a_7e3b)
+    );
 }
 
 #[test]

@@ -512,6 +512,8 @@ pub fn scenario_set(a: &ScenarioSetArgs) -> Result<(ScenarioSet, Aggregate), Fai
         weight: a.worst_weight,
     };
     aggregate.validate().map_err(fail)?;
+    // Draw once up front so a bad sample count or an infeasible draw is a usage error before
+    // any tuning starts (the draws do not depend on the profile).
     set.runs(&Scenario::paper(ProfileKind::MinimumEnergy)).map_err(fail)?;
     Ok((set, aggregate))
 }

@@ -514,6 +514,26 @@ struct Measured {
     z_sonar: f64,
 }
 
+impl Measured {
+    /// The sensing chain's estimate (realistic loop).
+    fn estimate(s: &SensingOutput) -> Self {
+        Measured {
+            z: s.z_est,
+            vz: s.vz_est,
+            z_sonar: s.z_sonar,
+        }
+    }
+
+    /// The plant's exact state (ideal loop: no sonar).
+    fn exact(z: f64, vz: f64) -> Self {
+        Measured {
+            z,
+            vz,
+            z_sonar: f64::NAN,
+        }
+    }
+}
+
 /// Runs the closed loop of `scenario` with `gains` on `backend` with the first noise seed;
 /// records the trace when `record` is set. Errors (a refused step, a non-finite command) carry
 /// the time.
@@ -562,19 +582,11 @@ pub fn simulate_seed(
     let (mut effort, mut chatter, mut feedback, mut saturated) = (0.0, 0.0, 0.0, 0.0);
     for _ in 0..steps {
         let seen = match &sensed {
-            Some(s) => Measured {
-                z: s.z_est,
-                vz: s.vz_est,
-                z_sonar: s.z_sonar,
-            },
+            Some(s) => Measured::estimate(s),
             None => {
                 history.push_back((p.z, p.vz));
                 let (z, vz) = history.pop_front().unwrap_or((p.z, p.vz));
-                Measured {
-                    z,
-                    vz,
-                    z_sonar: f64::NAN,
-                }
+                Measured::exact(z, vz)
             }
         };
         u = pid.update(
@@ -619,18 +631,7 @@ pub fn simulate_seed(
     }
     scorer.push(t, &r, &p);
     if let Some(tr) = trace.as_mut() {
-        let newest = match &sensed {
-            Some(s) => Measured {
-                z: s.z_est,
-                vz: s.vz_est,
-                z_sonar: s.z_sonar,
-            },
-            None => Measured {
-                z: p.z,
-                vz: p.vz,
-                z_sonar: f64::NAN,
-            },
-        };
+        let newest = sensed.as_ref().map_or(Measured::exact(p.z, p.vz), Measured::estimate);
         tr.push(t, &r, &p, &newest, u);
     }
     let chatter = (chatter / steps as f64).sqrt();

@@ -164,9 +164,8 @@ impl ScenarioSet {
                         "must be in [2, 16] levels for a grid",
                     ));
                 }
-                let varying: Vec<usize> = (0..5)
-                    .filter(|&i| self.ranges.all()[i].1[0] < self.ranges.all()[i].1[1])
-                    .collect();
+                let all = self.ranges.all();
+                let varying: Vec<usize> = (0..5).filter(|&i| all[i].1[0] < all[i].1[1]).collect();
                 let n = self.samples;
                 let total = n
                     .checked_pow(varying.len() as u32)
