@@ -50,7 +50,7 @@ from fmpy.logging import addLoggerProxy
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 VERSIONS = ("2.0", "3.0")
-MODELS = ("QuadrotorPlant", "LandingReference", "AltitudeSensing")
+MODELS = ("QuadrotorPlant", "LandingReference", "AltitudeSensing", "AltitudeController")
 PROFILES = ("minimum_time", "minimum_energy", "velocity_penalized", "velocity_penalized_paper", "energy_optimal")
 
 DT = 0.005  # the default experiment's step [s]
@@ -65,6 +65,7 @@ STATUS_NAMES = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 PLANT_OUTPUTS = ("z", "vz", "az", "thrust", "omega", "power", "energy", "on_ground", "touchdown_speed")
 REFERENCE_OUTPUTS = ("z_ref", "vz_ref", "az_ref", "thrust_ff", "landed")
 SENSING_OUTPUTS = ("z_sonar", "az_imu", "z_est", "vz_est")
+CONTROLLER_OUTPUTS = ("thrust_cmd",)
 BOOLEAN_OUTPUTS = {"on_ground", "landed"}
 
 # --------------------------------------------------------------------------------------------
@@ -569,6 +570,43 @@ def run_sensing(sim: Sim, inputs, k0=0, outputs=SENSING_OUTPUTS) -> dict[str, li
         sim.set(z=z, vz=vz, az=az)
         sim.do_step((k0 + i) * DT, DT)
         for n, v in zip(outputs, sim.get(*outputs)):
+            rec[n].append(v)
+    return rec
+
+
+def controller_inputs(n: int, k0: int = 0) -> list[tuple[float, float, float, float, float]]:
+    """(z_ref, vz_ref, thrust_ff, z, vz) of a descent from 2 m to 0.5 m over 2 s with the
+    measurement lagging 0.2 s behind and 3 cm above the reference, then a 0.4 m step below it
+    (deep enough to saturate a stiff controller); sampled every DT from step k0."""
+    m, g = 0.068, 9.81
+    w = math.pi / 2.0
+
+    def ref(t):
+        if t < 0.0:
+            return 2.0, 0.0, 0.0
+        if t < 2.0:
+            return 1.25 + 0.75 * math.cos(w * t), -0.75 * w * math.sin(w * t), -0.75 * w * w * math.cos(w * t)
+        return 0.5, 0.0, 0.0
+
+    out = []
+    for k in range(k0, k0 + n):
+        t = k * DT
+        z_ref, vz_ref, az_ref = ref(t)
+        z, vz, _ = ref(t - 0.2)
+        z = z + 0.03 if t < 3.0 else 0.1
+        out.append((z_ref, vz_ref, m * (az_ref + g), z, vz))
+    return out
+
+
+def run_controller(sim: Sim, inputs, k0=0, outputs=CONTROLLER_OUTPUTS) -> dict[str, list]:
+    """Drives an initialized AltitudeController: inputs[i] = (z_ref, vz_ref, thrust_ff, z, vz)
+    held over step k0 + i; returns the outputs after every step."""
+    rec = {n: [] for n in outputs}
+    for i, (z_ref, vz_ref, thrust_ff, z, vz) in enumerate(inputs):
+        sim.set(z_ref=z_ref, vz_ref=vz_ref, thrust_ff=thrust_ff, z=z, vz=vz)
+        sim.do_step((k0 + i) * DT, DT)
+        values = sim.get(*outputs)
+        for n, v in zip(outputs, values if len(outputs) > 1 else [values]):
             rec[n].append(v)
     return rec
 

@@ -1,10 +1,14 @@
 """The tuner's closed loop driven from Python by fmpy over the same FMUs.
 
-`Loop` is an independent implementation of the autotuner's master loop, PID and cost
-(autotuner/src/cosim/sim.rs, landing/src/control.rs, autotuner/src/tuning/objective.rs):
-controller on the sensing estimate (or the exact state in the ideal loop) -> plant input -> plant step, sensing step on the plant's held
-outputs, reference step, at dt = 5 ms; derivative on the error, conditional-integration
-anti-windup, output clamped. test_fmpy_loop.py checks that it reproduces `autotuner simulate`
+`Loop` is an independent implementation of the autotuner's master loop and cost
+(autotuner/src/cosim/sim.rs, autotuner/src/tuning/objective.rs): a Jacobi exchange at
+dt = 5 ms in which every FMU steps on inputs held from the communication point, so the plant
+holds the controller's output at t_k, the sensing chain reads the plant at t_k, and the
+controller reads the reference and the measurement (the sensing estimate, or the exact state in
+the ideal loop) at t_k, its command reaching the plant at t_{k+1}. The controller is the
+AltitudeController FMU, or (controller="python") a Python transcription of eq 60 with
+derivative on the error, conditional-integration anti-windup and the output clamped
+(landing/src/control.rs). test_fmpy_loop.py checks that both reproduce `autotuner simulate`
 and `autotuner evaluate`; run this file as a script to time it against `autotuner bench` (the
 ratio in the README):
 
@@ -53,13 +57,17 @@ class Fmu:
         self.fresh = False
         if not self.v3:
             self.fmu.setupExperiment(startTime=0.0)
+        types = {v.name: v.type for v in self.md.modelVariables}
         for name, value in params.items():
-            if name == "profile":
-                (self.fmu.setInt64 if self.v3 else self.fmu.setInteger)([self.vr[name]], [value])
-            elif name == "seed":
-                (self.fmu.setInt32 if self.v3 else self.fmu.setInteger)([self.vr[name]], [value])
-            else:
-                (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)([self.vr[name]], [value])
+            vr, kind = [self.vr[name]], types[name]
+            if kind in ("Real", "Float64"):
+                (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)(vr, [value])
+            elif kind == "Boolean":
+                self.fmu.setBoolean(vr, [value])
+            elif kind == "Enumeration" and self.v3:
+                self.fmu.setInt64(vr, [value])
+            else:  # FMI 2.0 Integer (the enumerations included), FMI 3.0 Int32
+                (self.fmu.setInt32 if self.v3 else self.fmu.setInteger)(vr, [value])
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
@@ -87,8 +95,8 @@ TOLERANCE = {True: 0.02, False: 0.01}  # undershoot tolerated: realistic, ideal 
 
 
 class Loop:
-    """The plant, reference and sensing FMUs of one FMI version, reused across runs (reset, as
-    the tuner does).
+    """The plant, reference, sensing and controller FMUs of one FMI version, reused across runs
+    (reset, as the tuner does).
 
     `run` is the realistic loop by default: the controller sees the AltitudeSensing estimate,
     uses the reference's feedforward, is limited to 92 % of T_max, and the reference is planned
@@ -99,11 +107,12 @@ class Loop:
         self.plant = Fmu(fmu_dir / "QuadrotorPlant.fmu", "plant")
         self.reference = Fmu(fmu_dir / "LandingReference.fmu", "reference")
         self.sensing = Fmu(fmu_dir / "AltitudeSensing.fmu", "sensing")
+        self.controller = Fmu(fmu_dir / "AltitudeController.fmu", "controller")
         starts = {v.name: v.start for v in self.plant.md.modelVariables}
         self.omega_max = float(starts["omega_max"])
 
     def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
-            tail=2.0, dt=0.005):
+            tail=2.0, dt=0.005, controller="fmu"):
         """One run; returns (rows as `autotuner simulate` writes them, metrics)."""
         m, g = 0.068, 9.81
         hover = m * g
@@ -124,11 +133,20 @@ class Loop:
             read_s = self.sensing.getter("z_sonar", "z_est", "vz_est")
             step_s = self.sensing.fmu.doStep
             sonar, z_seen, vz_seen = read_s()
+        if controller == "fmu":
+            self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic else 1, thrust_max=t_max,
+                                  sample_time=dt)
+            put_c = self.controller.setter("z_ref", "vz_ref", "thrust_ff", "z", "vz")
+            read_c = self.controller.getter("thrust_cmd")
+            step_c = self.controller.fmu.doStep
+            u = read_c()[0]
+        else:
+            u = hover
         step_p, step_r = self.plant.fmu.doStep, self.reference.fmu.doStep
         steps = max(1, math.ceil(((t_start + duration + tail) / dt) * (1.0 - 1e-12)))
         z_ref, vz_ref, thrust_ff = read_r()
-        t, integral, u = 0.0, 0.0, hover
-        ise, last, under, chatter, feedback = 0.0, None, 0.0, 0.0, 0.0
+        t, integral = 0.0, 0.0
+        ise, last, under, chatter, feedback, previous = 0.0, None, 0.0, 0.0, 0.0, 0.0
         rows = []
 
         def score(t, z_ref, z):
@@ -143,16 +161,8 @@ class Loop:
         for _ in range(steps):
             if not realistic:
                 sonar, z_seen, vz_seen = math.nan, z, vz
-            ff = thrust_ff if realistic else hover
-            e = z_ref - z_seen
-            base = ff + kp * e + kd * (vz_ref - vz_seen)
-            candidate = integral + e * dt
-            with_i = base + ki * candidate
-            if not ((with_i > t_max and ki * e > 0.0) or (with_i < 0.0 and ki * e < 0.0)):
-                integral = candidate
-            u = min(max(base + ki * integral, 0.0), t_max)
-            chatter += (u - ff - feedback) * (u - ff - feedback)
-            feedback = u - ff
+            chatter += (feedback - previous) * (feedback - previous)
+            previous = feedback
             score(t, z_ref, z)
             rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
             held = (z, vz, az)
@@ -162,7 +172,23 @@ class Loop:
             if realistic:
                 put_s(*held)
                 step_s(t, dt)
-                sonar, z_seen, vz_seen = read_s()
+                sonar_next, z_next, vz_next = read_s()
+            ff = thrust_ff if realistic else hover
+            if controller == "fmu":
+                put_c(z_ref, vz_ref, thrust_ff, z_seen, vz_seen)
+                step_c(t, dt)
+                u = read_c()[0]
+            else:
+                e = z_ref - z_seen
+                base = ff + kp * e + kd * (vz_ref - vz_seen)
+                candidate = integral + e * dt
+                with_i = base + ki * candidate
+                if not ((with_i > t_max and ki * e > 0.0) or (with_i < 0.0 and ki * e < 0.0)):
+                    integral = candidate
+                u = min(max(base + ki * integral, 0.0), t_max)
+            feedback = u - ff
+            if realistic:
+                sonar, z_seen, vz_seen = sonar_next, z_next, vz_next
             step_r(t, dt)
             z_ref, vz_ref, thrust_ff = read_r()
             t += dt
@@ -186,6 +212,7 @@ class Loop:
         self.plant.close()
         self.reference.close()
         self.sensing.close()
+        self.controller.close()
 
 
 def fmu_root() -> pathlib.Path:

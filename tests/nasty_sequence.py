@@ -13,9 +13,11 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from conftest import DT, MODELS, PLANT_OUTPUTS, REFERENCE_OUTPUTS, SENSING_OUTPUTS, VERSIONS, Sim, status_of  # noqa: E402
+from conftest import (DT, MODELS, PLANT_OUTPUTS, REFERENCE_OUTPUTS, SENSING_OUTPUTS, CONTROLLER_OUTPUTS,  # noqa: E402
+                      VERSIONS, Sim, status_of)
 
-OUTPUTS = {"QuadrotorPlant": PLANT_OUTPUTS, "LandingReference": REFERENCE_OUTPUTS, "AltitudeSensing": SENSING_OUTPUTS}
+OUTPUTS = {"QuadrotorPlant": PLANT_OUTPUTS, "LandingReference": REFERENCE_OUTPUTS, "AltitudeSensing": SENSING_OUTPUTS,
+           "AltitudeController": CONTROLLER_OUTPUTS}
 
 calls = 0
 

@@ -1,5 +1,6 @@
 """fmpy and our importer (the fmi crate, through `autotuner simulate` and `autotuner evaluate`)
-give the same closed loop: the realistic three-FMU loop and the paper's ideal one."""
+give the same closed loop: the realistic four-FMU loop and the paper's ideal one, with the
+AltitudeController FMU and with a Python transcription of its PID."""
 
 import csv
 import json
@@ -25,15 +26,17 @@ def cli_trace(version, profile, kp, kd, tmp_path, *extra):
         return [tuple(float(x) for x in r) for r in list(csv.reader(f))[1:]]
 
 
+@pytest.mark.parametrize("controller", ["fmu", "python"])
 @pytest.mark.parametrize("realistic", [True, False], ids=["realistic", "ideal"])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("profile", sorted(PAPER_GAINS))
-def test_fmpy_loop_matches_autotuner_bit_for_bit(version, profile, realistic, tmp_path):
+def test_fmpy_loop_matches_autotuner_bit_for_bit(version, profile, realistic, controller, tmp_path):
     kp, kd = PAPER_GAINS[profile]
     loop = Loop(fmu_root() / version)
     try:
-        first, _ = loop.run(profile, kp, kd, realistic=realistic)
-        again, _ = loop.run(profile, kp, kd, realistic=realistic)  # reused after reset, as the tuner does
+        first, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller)
+        # reused after reset, as the tuner does
+        again, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller)
     finally:
         loop.close()
     assert [tuple(map(bits, r)) for r in first] == [tuple(map(bits, r)) for r in again]

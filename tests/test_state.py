@@ -8,12 +8,15 @@ from conftest import (
     PLANT_OUTPUTS,
     REFERENCE_OUTPUTS,
     SENSING_OUTPUTS,
+    CONTROLLER_OUTPUTS,
     VERSIONS,
     Sim,
     assert_bit_identical,
     run_plant,
     run_reference,
     run_sensing,
+    run_controller,
+    controller_inputs,
     sensing_inputs,
     thrust_table,
 )
@@ -27,6 +30,8 @@ PARAMETERS = {
     "LandingReference": dict(profile=3, h_start=2.0, h_end=0.5, t_start=0.5),
     # A longer delay line and a seed: the state holds the noise generator and the line.
     "AltitudeSensing": dict(delay=3, seed=7),
+    # An integral that matters and the reference's feedforward.
+    "AltitudeController": dict(Kp=3.0, Ki=0.5, Kd=0.8, feedforward=2),
 }
 
 
@@ -36,6 +41,8 @@ def drive(sim, k0, n):
         rec = run_plant(sim, thrust_table()[k0 : k0 + n], k0, outputs=PLANT_OUTPUTS + ("time",))
     elif sim.model == "AltitudeSensing":
         rec = run_sensing(sim, sensing_inputs(n, k0), k0, outputs=SENSING_OUTPUTS + ("time",))
+    elif sim.model == "AltitudeController":
+        rec = run_controller(sim, controller_inputs(n, k0), k0, outputs=CONTROLLER_OUTPUTS + ("time",))
     else:
         rec = run_reference(sim, n, k0, outputs=REFERENCE_OUTPUTS + ("time",))
     return rec

@@ -18,6 +18,7 @@ const BIN: &str = env!("CARGO_BIN_EXE_autotuner");
 const PLANT: &str = "QuadrotorPlant.fmu";
 const REFERENCE: &str = "LandingReference.fmu";
 const SENSING: &str = "AltitudeSensing.fmu";
+const CONTROLLER: &str = "AltitudeController.fmu";
 
 /// One finished run of the binary.
 struct Run {
@@ -260,15 +261,15 @@ fn plant_trace_refuses_nan_and_words_naming_the_file_and_line() {
 // the variable, for a mismatch).
 // ---------------------------------------------------------------------------------------------
 
-/// `$AUTOTUNER_FMU_DIR/2.0` (or `None` after saying why), with both archives present: a set
-/// variable whose archives are missing fails the test.
+/// `$AUTOTUNER_FMU_DIR/<version>` (or `None` after saying why), with all four archives
+/// present: a set variable whose archives are missing fails the test.
 fn fmu_dir(version: &str) -> Option<PathBuf> {
     let Some(dir) = std::env::var_os("AUTOTUNER_FMU_DIR") else {
         eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
         return None;
     };
     let dir = PathBuf::from(dir).join(version);
-    for f in [PLANT, REFERENCE] {
+    for f in [PLANT, REFERENCE, SENSING, CONTROLLER] {
         assert!(
             dir.join(f).is_file(),
             "AUTOTUNER_FMU_DIR is set but {} is missing (run `autotuner bundle`)",
@@ -278,13 +279,15 @@ fn fmu_dir(version: &str) -> Option<PathBuf> {
     Some(dir)
 }
 
-/// A folder for one case: the real LandingReference.fmu of `real` and a plant archive
+/// A folder for one case: the real LandingReference, AltitudeSensing and AltitudeController
+/// archives of `real` and a plant archive
 /// `plant_bytes` (or the real plant when `None`).
 fn fmu_case(root: &Path, name: &str, real: &Path, plant: Option<&[u8]>) -> PathBuf {
     let d = root.join(name);
     fs::create_dir_all(&d).expect("case dir");
-    fs::copy(real.join(REFERENCE), d.join(REFERENCE)).expect("copy reference");
-    fs::copy(real.join(SENSING), d.join(SENSING)).expect("copy sensing");
+    for f in [REFERENCE, SENSING, CONTROLLER] {
+        fs::copy(real.join(f), d.join(f)).expect("copy the real archive");
+    }
     match plant {
         Some(bytes) => fs::write(d.join(PLANT), bytes).expect("write plant"),
         None => fs::copy(real.join(PLANT), d.join(PLANT)).map(drop).expect("copy plant"),

@@ -1,9 +1,9 @@
 //! The FMU backend against the native one. Needs the built FMUs: set `AUTOTUNER_FMU_DIR` to the
-//! directory holding `2.0/` and `3.0/` with `QuadrotorPlant.fmu`, `LandingReference.fmu` and
-//! `AltitudeSensing.fmu`
+//! directory holding `2.0/` and `3.0/` with `QuadrotorPlant.fmu`, `LandingReference.fmu`,
+//! `AltitudeSensing.fmu`, `AltitudeController.fmu`
 //! (`target/fmu` after bundling). Without it these tests print why and pass.
 
-use autotuner::fmu::{FmuBackend, FmuSet};
+use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet};
 use autotuner::objective::{BackendSpec, Evaluator};
 use autotuner::scenario::Scenario;
 use autotuner::sim::{simulate_seed, NativeBackend};
@@ -36,7 +36,7 @@ fn fmu_runs_equal_native_runs_bit_for_bit() {
     for (version, dir) in dirs {
         let set = FmuSet::from_dir(&dir).unwrap_or_else(|e| panic!("FMI {version}: {e}"));
         assert!(set.info().iter().all(|i| i.fmi_version.starts_with(&version[..1])));
-        assert_eq!(set.info().len(), 3);
+        assert_eq!(set.info().len(), 4);
         let mut fmu = FmuBackend::new(&set).expect("instantiate");
         // Several runs on the same instances, realistic and ideal loops interleaved, several
         // noise seeds: reset must restore everything.
@@ -112,21 +112,28 @@ fn wrong_fmu_in_a_slot_names_the_variable() {
     let Some(dirs) = fmu_dirs() else { return };
     let (_, dir) = &dirs[0];
     // The reference archive where the plant should be: its variables do not match.
-    let e = FmuSet::load(
-        &dir.join("LandingReference.fmu"),
-        &dir.join("LandingReference.fmu"),
-        &dir.join("AltitudeSensing.fmu"),
-    )
+    let right = FmuPaths::in_dir(dir);
+    let e = FmuSet::load(&FmuPaths {
+        plant: dir.join("LandingReference.fmu"),
+        ..right.clone()
+    })
     .expect_err("must be refused")
     .to_string();
     assert!(e.contains("variable 'thrust_cmd'"), "{e}");
     // The plant where the sensing chain should be.
-    let e = FmuSet::load(
-        &dir.join("QuadrotorPlant.fmu"),
-        &dir.join("LandingReference.fmu"),
-        &dir.join("QuadrotorPlant.fmu"),
-    )
+    let e = FmuSet::load(&FmuPaths {
+        sensing: dir.join("QuadrotorPlant.fmu"),
+        ..right.clone()
+    })
     .expect_err("must be refused")
     .to_string();
     assert!(e.contains("variable 'z'") && e.contains("causality"), "{e}");
+    // The plant where the controller should be: its thrust_cmd is an input, not an output.
+    let e = FmuSet::load(&FmuPaths {
+        controller: dir.join("QuadrotorPlant.fmu"),
+        ..right
+    })
+    .expect_err("must be refused")
+    .to_string();
+    assert!(e.contains("variable 'z_ref'"), "{e}");
 }

@@ -1,4 +1,5 @@
-//! Misuse of the real QuadrotorPlant, LandingReference and AltitudeSensing FMUs through our importer side, the
+//! Misuse of the real QuadrotorPlant, LandingReference, AltitudeSensing and AltitudeController
+//! FMUs through our importer side, the
 //! `fmi` crate (the fmpy suite in tests/ does the same through fmpy and checks the log messages):
 //! every bad call is an error status, and the instance recovers through reset. Needs
 //! `AUTOTUNER_FMU_DIR` (target/fmu after bundling); without it the tests print why and pass.
@@ -25,6 +26,11 @@ const S_SONAR_NOISE: u32 = 21;
 const S_DELAY: u32 = 24;
 const S_KF_R: u32 = 26;
 const S_SEED: u32 = 28;
+const C_Z: u32 = 4;
+const C_THRUST_CMD: u32 = 6;
+const C_KP: u32 = 20;
+const C_FEEDFORWARD: u32 = 24;
+const C_THRUST_MAX: u32 = 26;
 
 /// The calls the cases need, for both FMI versions.
 trait Host {
@@ -200,6 +206,37 @@ fn sensing_misuse(s: &mut dyn Host) {
     ok_run(s);
 }
 
+/// The controller cases.
+fn controller_misuse(c: &mut dyn Host) {
+    let hover = 0.068 * 9.81;
+    let ok_run = |c: &mut dyn Host| {
+        assert!(c.reset(), "reset after an error");
+        assert!(c.init(), "initialisation after reset");
+        assert!(c.get(C_THRUST_CMD).is_some_and(|u| (u - hover).abs() < 1e-12));
+        assert!(c.step(0.0, 0.005), "a normal step after reset");
+        assert!(c.get(C_THRUST_CMD).is_some_and(|u| (u - hover).abs() < 1e-9));
+    };
+    ok_run(c);
+    assert!(!c.step(0.005, 0.01), "a step of 10 ms with sample_time 5 ms");
+    ok_run(c);
+    assert!(c.reset());
+    assert!(!c.set(C_KP, -1.0), "negative Kp");
+    ok_run(c);
+    assert!(c.reset());
+    for ff in [0, 3] {
+        assert!(!c.set_enum(C_FEEDFORWARD, ff), "feedforward {ff}");
+        ok_run(c);
+        assert!(c.reset());
+    }
+    assert!(c.set(C_THRUST_MAX, 0.5));
+    assert!(!c.init(), "thrust_max below m g is refused at initialisation");
+    ok_run(c);
+    assert!(!c.set(C_Z, f64::INFINITY), "infinite altitude input");
+    ok_run(c);
+    assert!(!c.set(C_KP, 2.0), "a fixed parameter after initialisation");
+    ok_run(c);
+}
+
 #[test]
 fn fmi2_misuse_is_an_error_and_recoverable() {
     let Some(d) = dir() else { return };
@@ -214,6 +251,11 @@ fn fmi2_misuse_is_an_error_and_recoverable() {
     let sensing: Fmi2Import = fmi::import::from_path(d.join("2.0/AltitudeSensing.fmu")).expect("import");
     let mut s = sensing.instantiate_cs("sensing", false, false).expect("instantiate");
     sensing_misuse(&mut s);
+    let controller: Fmi2Import = fmi::import::from_path(d.join("2.0/AltitudeController.fmu")).expect("import");
+    let mut c = controller
+        .instantiate_cs("controller", false, false)
+        .expect("instantiate");
+    controller_misuse(&mut c);
 }
 
 #[test]
@@ -235,4 +277,9 @@ fn fmi3_misuse_is_an_error_and_recoverable() {
         .instantiate_cs("sensing", false, false, false, false, &[])
         .expect("instantiate");
     sensing_misuse(&mut s);
+    let controller: Fmi3Import = fmi::import::from_path(d.join("3.0/AltitudeController.fmu")).expect("import");
+    let mut c = controller
+        .instantiate_cs("controller", false, false, false, false, &[])
+        .expect("instantiate");
+    controller_misuse(&mut c);
 }

@@ -167,6 +167,15 @@ impl Pid {
         self.integral = 0.0;
     }
 
+    /// Restores the integrator [m s] (a saved controller state); it must be finite.
+    pub fn restore(&mut self, integral: f64) -> Result<()> {
+        if !integral.is_finite() {
+            return Err(Error::range("integral", integral, "must be finite"));
+        }
+        self.integral = integral;
+        Ok(())
+    }
+
     /// One period: the thrust command [N] in `[0, T_max]` for reference `r` and measured
     /// altitude `z` [m] and velocity `vz` [m/s]. A non-finite input gives a non-finite output
     /// (the plant refuses it and the run fails cleanly).

@@ -105,7 +105,7 @@ pub fn bench_plant_steps(backend: &mut dyn Backend, scenario: &Scenario, steps: 
     if steps == 0 {
         return Err(Error::invalid("steps", steps, "must be >= 1"));
     }
-    backend.start(scenario, scenario.sensor.seed)?;
+    backend.start(scenario, &Gains::pd(0.0, 0.0), scenario.sensor.seed)?;
     let u = scenario.vehicle.hover_thrust();
     let dt = scenario.dt;
     let t0 = Instant::now();

@@ -29,8 +29,8 @@ pub struct FmuCrate {
     pub model_identifier: &'static str,
 }
 
-/// The three FMUs.
-pub const FMUS: [FmuCrate; 3] = [
+/// The four FMUs.
+pub const FMUS: [FmuCrate; 4] = [
     FmuCrate {
         package: "fmu-plant",
         lib_stem: "fmu_plant",
@@ -45,6 +45,11 @@ pub const FMUS: [FmuCrate; 3] = [
         package: "fmu-sensing",
         lib_stem: "fmu_sensing",
         model_identifier: "AltitudeSensing",
+    },
+    FmuCrate {
+        package: "fmu-controller",
+        lib_stem: "fmu_controller",
+        model_identifier: "AltitudeController",
     },
 ];
 
@@ -86,7 +91,7 @@ fn built_library(workspace: &Path, lib_stem: &str) -> PathBuf {
 }
 
 /// The crates and folders the FMUs are built from (relative to the workspace).
-const SOURCES: [&str; 9] = [
+const SOURCES: [&str; 10] = [
     "Cargo.toml",
     "Cargo.lock",
     "landing",
@@ -95,6 +100,7 @@ const SOURCES: [&str; 9] = [
     "fmu-plant",
     "fmu-reference",
     "fmu-sensing",
+    "fmu-controller",
     "modelDescription",
 ];
 
@@ -133,7 +139,8 @@ pub fn ensure(workspace: &Path, quiet: bool) -> Result<PathBuf, String> {
     let root = workspace.join("target").join("fmu");
     if !workspace.join("Cargo.toml").is_file() {
         return Err(format!(
-            "no source tree at {} to bundle the FMUs from (an installed binary?): give --fmu-dir, a folder with              QuadrotorPlant.fmu, LandingReference.fmu and AltitudeSensing.fmu",
+            "no source tree at {} to bundle the FMUs from (an installed binary?): give --fmu-dir, a folder with \
+             QuadrotorPlant.fmu, LandingReference.fmu, AltitudeSensing.fmu and AltitudeController.fmu",
             workspace.display()
         ));
     }

@@ -1,5 +1,5 @@
-//! The FMU backend: the QuadrotorPlant, LandingReference and AltitudeSensing co-simulation FMUs
-//! (FMI 2.0 or 3.0) through the `fmi` crate.
+//! The FMU backend: the QuadrotorPlant, LandingReference, AltitudeSensing and
+//! AltitudeController co-simulation FMUs (FMI 2.0 or 3.0) through the `fmi` crate.
 //!
 //! - Each archive is imported once ([`FmuSet::load`]: `fmi::import::from_path` extracts it to a
 //!   temporary directory, which lives as long as the set). The FMI version is read from the
@@ -7,9 +7,9 @@
 //! - The variables the loop uses are looked up by name in `modelDescription.xml` and checked for
 //!   type, causality and unit (declared on the variable or on its declared type); a missing or
 //!   mismatched one is an [`Error::Variable`] naming it.
-//! - Instances are not `Send`, so each worker thread instantiates one plant, one reference and
-//!   one sensing chain the first time it evaluates with a set ([`with_thread_backend`]) and keeps them in a
-//!   thread-local pool; every later run on that thread re-uses them through `reset`, then sets
+//! - Instances are not `Send`, so each worker thread instantiates one plant, one reference, one
+//!   sensing chain and one controller the first time it evaluates with a set
+//!   ([`with_thread_backend`]) and keeps them in a thread-local pool; every later run on that thread re-uses them through `reset`, then sets
 //!   the parameters and enters/exits initialisation. [`FmuSet::instantiations`] counts them.
 
 use crate::error::{Error, Result};
@@ -20,6 +20,7 @@ use fmi::fmi3::import::Fmi3Import;
 use fmi::schema::traits::FmiModelDescription;
 use fmi::schema::MajorVersion;
 use fmi::traits::{FmiImport, FmiInstance};
+use landing::control::{DerivativeOn, Feedforward, Gains, Reference};
 use landing::{PlantOutput, ProfileKind, SensingOutput, SensorConfig};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -34,6 +35,8 @@ pub const PLANT_FILE: &str = "QuadrotorPlant.fmu";
 pub const REFERENCE_FILE: &str = "LandingReference.fmu";
 /// File name of the sensing FMU inside an FMU directory.
 pub const SENSING_FILE: &str = "AltitudeSensing.fmu";
+/// File name of the controller FMU inside an FMU directory.
+pub const CONTROLLER_FILE: &str = "AltitudeController.fmu";
 
 /// The value type of a variable.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -430,6 +433,54 @@ impl SensingVars {
     }
 }
 
+#[derive(Debug, Clone, Copy)]
+struct ControllerVars {
+    /// z_ref, vz_ref, thrust_ff, z, vz (one set call).
+    inputs: [u32; 5],
+    thrust_cmd: Var,
+    /// Kp, Ki, Kd, thrust_max, sample_time, m, g.
+    reals: [Var; 7],
+    derivative: Var,
+    feedforward: Var,
+    anti_windup: Var,
+}
+
+const CONTROLLER_SPECS: [Spec; 16] = [
+    spec("z_ref", "input", REAL, Some("m")),
+    spec("vz_ref", "input", REAL, Some("m/s")),
+    spec("thrust_ff", "input", REAL, Some("N")),
+    spec("z", "input", REAL, Some("m")),
+    spec("vz", "input", REAL, Some("m/s")),
+    spec("thrust_cmd", "output", REAL, Some("N")),
+    spec("Kp", "parameter", REAL, Some("N/m")),
+    spec("Ki", "parameter", REAL, Some("N/(m.s)")),
+    spec("Kd", "parameter", REAL, Some("N.s/m")),
+    spec("thrust_max", "parameter", REAL, Some("N")),
+    spec("sample_time", "parameter", REAL, Some("s")),
+    spec("m", "parameter", REAL, Some("kg")),
+    spec("g", "parameter", REAL, Some("m/s2")),
+    spec("derivative", "parameter", INT, None),
+    spec("feedforward", "parameter", INT, None),
+    spec("anti_windup", "parameter", BOOL, None),
+];
+
+impl ControllerVars {
+    fn map(desc: &Description, fmu: &str) -> Result<Self> {
+        let v: Vec<Var> = CONTROLLER_SPECS
+            .iter()
+            .map(|s| lookup(desc, fmu, s))
+            .collect::<Result<_>>()?;
+        Ok(ControllerVars {
+            inputs: [v[0].vr, v[1].vr, v[2].vr, v[3].vr, v[4].vr],
+            thrust_cmd: v[5],
+            reals: [v[6], v[7], v[8], v[9], v[10], v[11], v[12]],
+            derivative: v[13],
+            feedforward: v[14],
+            anti_windup: v[15],
+        })
+    }
+}
+
 /// An imported archive of either FMI version.
 enum Import {
     V2(Fmi2Import),
@@ -519,13 +570,15 @@ struct SetInner {
     plant: Model,
     reference: Model,
     sensing: Model,
+    controller: Model,
     plant_vars: PlantVars,
     reference_vars: ReferenceVars,
     sensing_vars: SensingVars,
+    controller_vars: ControllerVars,
     instantiations: AtomicU64,
 }
 
-/// The three imported FMUs with their checked variable maps. Cheap to clone, `Send + Sync`.
+/// The four imported FMUs with their checked variable maps. Cheap to clone, `Send + Sync`.
 #[derive(Clone)]
 pub struct FmuSet(Arc<SetInner>);
 
@@ -535,38 +588,70 @@ impl fmt::Debug for FmuSet {
             .field("plant", &self.0.plant.path)
             .field("reference", &self.0.reference.path)
             .field("sensing", &self.0.sensing.path)
+            .field("controller", &self.0.controller.path)
             .finish()
     }
 }
 
+/// The archives of an [`FmuSet`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FmuPaths {
+    /// QuadrotorPlant (or a plant meeting its variable contract).
+    pub plant: PathBuf,
+    /// LandingReference.
+    pub reference: PathBuf,
+    /// AltitudeSensing.
+    pub sensing: PathBuf,
+    /// AltitudeController.
+    pub controller: PathBuf,
+}
+
+impl FmuPaths {
+    /// `dir/QuadrotorPlant.fmu`, `dir/LandingReference.fmu`, `dir/AltitudeSensing.fmu` and
+    /// `dir/AltitudeController.fmu` (e.g. `target/fmu/2.0`).
+    pub fn in_dir(dir: &Path) -> Self {
+        FmuPaths {
+            plant: dir.join(PLANT_FILE),
+            reference: dir.join(REFERENCE_FILE),
+            sensing: dir.join(SENSING_FILE),
+            controller: dir.join(CONTROLLER_FILE),
+        }
+    }
+}
+
 impl FmuSet {
-    /// Imports the three archives and checks their variables.
-    pub fn load(plant: &Path, reference: &Path, sensing: &Path) -> Result<Self> {
+    /// Imports the four archives and checks their variables.
+    pub fn load(paths: &FmuPaths) -> Result<Self> {
+        let FmuPaths {
+            plant,
+            reference,
+            sensing,
+            controller,
+        } = paths;
         let p = Model::load(plant)?;
         let plant_vars = PlantVars::map(&p.desc, &p.label())?;
         let r = Model::load(reference)?;
         let reference_vars = ReferenceVars::map(&r.desc, &r.label())?;
         let s = Model::load(sensing)?;
         let sensing_vars = SensingVars::map(&s.desc, &s.label())?;
+        let c = Model::load(controller)?;
+        let controller_vars = ControllerVars::map(&c.desc, &c.label())?;
         Ok(FmuSet(Arc::new(SetInner {
             plant: p,
             reference: r,
             sensing: s,
+            controller: c,
             plant_vars,
             reference_vars,
             sensing_vars,
+            controller_vars,
             instantiations: AtomicU64::new(0),
         })))
     }
 
-    /// `dir/QuadrotorPlant.fmu`, `dir/LandingReference.fmu` and `dir/AltitudeSensing.fmu` (e.g.
-    /// `target/fmu/2.0`).
+    /// The four FMUs of a bundle folder ([`FmuPaths::in_dir`]).
     pub fn from_dir(dir: &Path) -> Result<Self> {
-        Self::load(
-            &dir.join(PLANT_FILE),
-            &dir.join(REFERENCE_FILE),
-            &dir.join(SENSING_FILE),
-        )
+        Self::load(&FmuPaths::in_dir(dir))
     }
 
     /// The FMUs, for the records.
@@ -575,6 +660,7 @@ impl FmuSet {
             self.0.plant.info("plant"),
             self.0.reference.info("reference"),
             self.0.sensing.info("sensing"),
+            self.0.controller.info("controller"),
         ]
     }
 
@@ -744,9 +830,11 @@ pub struct FmuBackend {
     plant: Instance,
     reference: Instance,
     sensing: Instance,
+    controller: Instance,
     pv: PlantVars,
     rv: ReferenceVars,
     sv: SensingVars,
+    cv: ControllerVars,
     info: BackendInfo,
     used: bool,
     /// The sensing instance was initialised by the last start (it needs a reset first).
@@ -759,6 +847,7 @@ impl fmt::Debug for FmuBackend {
             .field("plant", &self.plant.label)
             .field("reference", &self.reference.label)
             .field("sensing", &self.sensing.label)
+            .field("controller", &self.controller.label)
             .finish()
     }
 }
@@ -770,14 +859,17 @@ impl FmuBackend {
         let plant = s.plant.instantiate("plant")?;
         let reference = s.reference.instantiate("reference")?;
         let sensing = s.sensing.instantiate("sensing")?;
+        let controller = s.controller.instantiate("controller")?;
         s.instantiations.fetch_add(1, Ordering::Relaxed);
         Ok(FmuBackend {
             plant,
             reference,
             sensing,
+            controller,
             pv: s.plant_vars,
             rv: s.reference_vars,
             sv: s.sensing_vars,
+            cv: s.controller_vars,
             info: set.backend_info(),
             used: false,
             sensing_used: false,
@@ -804,6 +896,27 @@ impl FmuBackend {
         self.sensing.set_int(sv.delay, int("sensor delay", c.delay as u64)?)?;
         self.sensing.set_int(sv.seed, int("noise seed", c.seed)?)?;
         self.sensing.set_bool(sv.noise, c.noise)
+    }
+
+    fn set_controller(&mut self, s: &Scenario, gains: &Gains) -> Result<()> {
+        let cv = self.cv;
+        let v = &s.vehicle;
+        let reals = [gains.kp, gains.ki, gains.kd, s.thrust_limit(), s.dt, v.mass, v.g];
+        for (var, x) in cv.reals.into_iter().zip(reals) {
+            self.controller.set_real(var, x)?;
+        }
+        let o = &s.controller;
+        let derivative = match o.derivative {
+            DerivativeOn::Error => 1,
+            DerivativeOn::Measurement => 2,
+        };
+        let feedforward = match o.feedforward {
+            Feedforward::Hover => 1,
+            Feedforward::Reference => 2,
+        };
+        self.controller.set_int(cv.derivative, derivative)?;
+        self.controller.set_int(cv.feedforward, feedforward)?;
+        self.controller.set_bool(cv.anti_windup, o.anti_windup)
     }
 
     fn read_sensing(&mut self) -> Result<SensingOutput> {
@@ -880,10 +993,11 @@ impl Backend for FmuBackend {
         self.info.clone()
     }
 
-    fn start(&mut self, s: &Scenario, seed: u64) -> Result<Started> {
+    fn start(&mut self, s: &Scenario, gains: &Gains, seed: u64) -> Result<Started> {
         if self.used {
             self.plant.reset()?;
             self.reference.reset()?;
+            self.controller.reset()?;
         }
         if self.sensing_used {
             self.sensing.reset()?;
@@ -903,8 +1017,10 @@ impl Backend for FmuBackend {
         // 0 selects the profile's default beta and the optimal t_land.
         self.reference.set_real(rv.beta, s.beta.unwrap_or(0.0))?;
         self.reference.set_real(rv.t_land, s.t_land.unwrap_or(0.0))?;
+        self.set_controller(s, gains)?;
         self.plant.initialize(None)?;
         self.reference.initialize(None)?;
+        self.controller.initialize(None)?;
         let mut d = [0.0];
         self.reference.get_reals(&[rv.duration.vr], &mut d)?;
         let plant = self.read_plant()?;
@@ -919,10 +1035,13 @@ impl Backend for FmuBackend {
             }
             SensingMode::Ideal => None,
         };
+        let mut u = [0.0];
+        self.controller.get_reals(&[self.cv.thrust_cmd.vr], &mut u)?;
         Ok(Started {
             reference: self.read_reference()?,
             plant,
             sensing,
+            thrust_cmd: u[0],
             duration: d[0],
         })
     }
@@ -943,6 +1062,15 @@ impl Backend for FmuBackend {
         self.sensing.set_reals(&self.sv.inputs, &[p.z, p.vz, p.az])?;
         self.sensing.do_step(t, h)?;
         self.read_sensing()
+    }
+
+    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64> {
+        self.controller
+            .set_reals(&self.cv.inputs, &[r.z, r.vz, r.thrust_ff, z, vz])?;
+        self.controller.do_step(t, h)?;
+        let mut u = [0.0];
+        self.controller.get_reals(&[self.cv.thrust_cmd.vr], &mut u)?;
+        Ok(u[0])
     }
 }
 

@@ -9,24 +9,31 @@
 //!
 //! Time runs `t_0 = 0, t_{k+1} = t_k + dt` (accumulated, so the communication points passed
 //! to an FMU are exactly the previous point plus the step). At each `t_k` the loop holds the
-//! outputs of the reference, the plant and the sensing chain at `t_k` (after initialisation:
-//! their values at t = 0; afterwards: the outputs of their last step, which end at `t_k`), and
-//! then:
+//! outputs of every part at `t_k` (after initialisation: their values at t = 0; afterwards:
+//! the outputs of their last step, which ends at `t_k`), and steps every part over
+//! `[t_k, t_k + dt]` on inputs held from `t_k`:
 //!
-//! 1. reference sample at `t_k` and the measurement -> controller (eq 60) -> thrust command
-//!    `u_k` [N]; the measurement is the sensing chain's estimate at `t_k` (realistic), or the
-//!    plant's exact z, vz at `t_k - measurement_delay dt` (ideal);
-//! 2. plant input `thrust_cmd = u_k`, plant step `[t_k, t_k + dt]` (the command is held);
-//! 3. sensing inputs = the plant's z, vz, az at `t_k`, sensing step `[t_k, t_k + dt]`;
-//! 4. reference step `[t_k, t_k + dt]`.
+//! 1. plant: `thrust_cmd` = the controller's output at `t_k`;
+//! 2. sensing: the plant's z, vz, az at `t_k`;
+//! 3. controller: the reference at `t_k` and the measurement at `t_k` (realistic: the sensing
+//!    chain's estimate; ideal: the plant's exact z, vz, `measurement_delay` periods old); its
+//!    output at `t_k + dt` is the PID's command from those inputs;
+//! 4. reference.
 //!
-//! This is a Jacobi exchange: every part steps on inputs held from `t_k`, as fmpy's and
-//! libcosim's fixed-step masters do. So a reading of the plant at `t_k` reaches the controller
-//! at `t_{k+1}`: that is the support package's one-sample sensor delay, no more.
+//! This is a Jacobi exchange, what fmpy's and libcosim's fixed-step masters do, so every host
+//! that runs the same FMUs with the same connections runs this loop. It has two delays, both
+//! one period (5 ms) and both stated, not accidental:
+//!
+//! - **sensor delay**: a reading of the plant at `t_k` reaches the controller at `t_{k+1}`
+//!   (the support package's one-sample sensor delay; the sensing FMU's `delay` > 1 adds
+//!   samples);
+//! - **computation delay**: the command the controller computes from its inputs at `t_k` is
+//!   applied from `t_{k+1}` (a sampled controller's read-compute-write cycle; until `t_1` the
+//!   command is the hover thrust m g).
 //!
 //! The parts are behind [`Backend`]: [`NativeBackend`] calls `landing` directly,
-//! [`crate::fmu::FmuBackend`] drives the QuadrotorPlant, LandingReference and AltitudeSensing
-//! FMUs. Both produce the same numbers because the FMUs run the same code.
+//! [`crate::fmu::FmuBackend`] drives the QuadrotorPlant, LandingReference, AltitudeSensing and
+//! AltitudeController FMUs. Both produce the same numbers because the FMUs run the same code.
 
 use crate::error::{Error, Result};
 use crate::scenario::SensingMode;
@@ -75,6 +82,8 @@ pub struct Started {
     pub plant: PlantOutput,
     /// Sensing outputs at t = 0 (realistic loop only).
     pub sensing: Option<SensingOutput>,
+    /// The controller's command at t = 0 [N] (held over the first period).
+    pub thrust_cmd: f64,
     /// The profile's duration [s] (the LandingReference's calculated `duration`).
     pub duration: f64,
 }
@@ -82,7 +91,7 @@ pub struct Started {
 /// Which FMU, for the records.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FmuInfo {
-    /// `plant`, `reference` or `sensing`.
+    /// `plant`, `reference`, `sensing` or `controller`.
     pub role: String,
     /// The archive.
     pub path: String,
@@ -103,16 +112,16 @@ pub struct BackendInfo {
     pub fmus: Vec<FmuInfo>,
 }
 
-/// The co-simulated parts of the loop (the controller is in the master).
+/// The co-simulated parts of the loop.
 pub trait Backend {
     /// What this is, for the records.
     fn info(&self) -> BackendInfo;
     /// Initialises (or re-initialises) the parts for `scenario`: plant
     /// ([`Scenario::plant_vehicle`]) at `h_start` at rest,
-    /// reference for its profile (planned for [`Scenario::reference_vehicle`]), and in the
-    /// realistic loop the sensing chain with noise seed `seed`, started from the plant's
-    /// initial outputs; returns their outputs at t = 0.
-    fn start(&mut self, scenario: &Scenario, seed: u64) -> Result<Started>;
+    /// reference for its profile (planned for [`Scenario::reference_vehicle`]), the controller
+    /// ([`Scenario::pid`] with `gains`), and in the realistic loop the sensing chain with noise
+    /// seed `seed`, started from the plant's initial outputs; returns their outputs at t = 0.
+    fn start(&mut self, scenario: &Scenario, gains: &Gains, seed: u64) -> Result<Started>;
     /// Steps the reference over `[t, t + h]`; its outputs at `t + h`.
     fn step_reference(&mut self, t: f64, h: f64) -> Result<ReferenceOutput>;
     /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its outputs at `t + h`.
@@ -120,6 +129,9 @@ pub trait Backend {
     /// Steps the sensing chain over `[t, t + h]` holding the plant's outputs `plant` at `t`;
     /// its outputs at `t + h` (realistic loop only).
     fn step_sensing(&mut self, t: f64, h: f64, plant: &PlantOutput) -> Result<SensingOutput>;
+    /// Steps the controller over `[t, t + h]` holding the reference `r` and the measured
+    /// altitude `z` [m] and velocity `vz` [m/s] at `t`; its command at `t + h` [N].
+    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64>;
 }
 
 /// The profile-defining part of a scenario (the native backend rebuilds its profile only when
@@ -154,12 +166,14 @@ pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
     ProfileKey::of(a) == ProfileKey::of(b)
 }
 
-/// The baseline backend: `landing::Plant`, a `landing` profile and `landing::Sensing`.
+/// The baseline backend: `landing::Plant`, a `landing` profile, `landing::Sensing` and
+/// `landing::control::Pid`.
 #[derive(Debug, Default)]
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
     plant: Option<landing::Plant>,
     sensing: Option<Sensing>,
+    pid: Option<Pid>,
     t: f64,
 }
 
@@ -175,6 +189,7 @@ impl NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             plant: None,
             sensing: None,
+            pid: None,
             t: 0.0,
         }
     }
@@ -195,7 +210,7 @@ impl Backend for NativeBackend {
         }
     }
 
-    fn start(&mut self, scenario: &Scenario, seed: u64) -> Result<Started> {
+    fn start(&mut self, scenario: &Scenario, gains: &Gains, seed: u64) -> Result<Started> {
         let key = ProfileKey::of(scenario);
         if self.profile.as_ref().is_none_or(|(k, _)| *k != key) {
             self.profile = Some((key, Arc::from(scenario.build_profile()?)));
@@ -207,12 +222,14 @@ impl Backend for NativeBackend {
             SensingMode::Realistic => Some(Sensing::new(scenario.sensor_for(seed), out.z, out.vz, out.az)?),
             SensingMode::Ideal => None,
         };
+        self.pid = Some(scenario.pid(gains)?);
         self.t = 0.0;
         let profile = self.profile()?;
         Ok(Started {
             reference: profile.sample(0.0).into(),
             plant: out,
             sensing: self.sensing.as_ref().map(Sensing::output),
+            thrust_cmd: scenario.vehicle.hover_thrust(),
             duration: profile.duration(),
         })
     }
@@ -237,12 +254,20 @@ impl Backend for NativeBackend {
         })?;
         Ok(sensing.step(p.z, p.az)?)
     }
+
+    fn step_controller(&mut self, t: f64, _h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64> {
+        let pid = self.pid.as_mut().ok_or_else(|| Error::Simulation {
+            t,
+            reason: "native backend stepped before start".into(),
+        })?;
+        Ok(pid.update(r, z, vz))
+    }
 }
 
-/// The recorded signals of a run, one entry per communication point `t_k` (k = 0..=N).
-/// `thrust_cmd` at `t_k` is the command held over `[t_k, t_k + dt]`; at the last point it
-/// repeats the previous command, and the measurement is the newest (the estimate at the end, or
-/// the exact state in the ideal loop).
+/// The recorded signals of a run, one entry per communication point `t_k` (k = 0..=N): the
+/// outputs every part holds at `t_k`. `thrust_cmd` at `t_k` is the controller's output then,
+/// the command the plant holds over `[t_k, t_k + dt]` (computed from the reference and the
+/// measurement at `t_{k-1}`); `z_meas`, `vz_meas` are what the controller reads at `t_k`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Trace {
     /// Time [s].
@@ -550,7 +575,7 @@ pub fn simulate_seed(
     record: bool,
 ) -> Result<Run> {
     let dt = scenario.dt;
-    let started = backend.start(scenario, seed)?;
+    let started = backend.start(scenario, gains, seed)?;
     let realistic = scenario.sensing == SensingMode::Realistic;
     let mut sensed = match (realistic, started.sensing) {
         (true, Some(s)) => Some(s),
@@ -564,22 +589,23 @@ pub fn simulate_seed(
     };
     let horizon = scenario.horizon_for(started.duration);
     let steps = ((horizon / dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
-    let v = &scenario.vehicle;
-    // The controller knows the nominal vehicle, not the plant's payload or battery state.
-    let u_max = scenario.thrust_margin * v.thrust_max();
-    let mut pid = Pid::new(*gains, scenario.controller, dt, v.hover_thrust(), u_max)?;
+    let hover = scenario.vehicle.hover_thrust();
+    let u_max = scenario.thrust_limit();
     let mut scorer = Scorer::new(scenario);
     let mut trace = record.then(|| Trace {
         t: Vec::with_capacity(steps + 1),
         ..Trace::default()
     });
-    let (mut r, mut p) = (started.reference, started.plant);
+    let (mut r, mut p, mut u) = (started.reference, started.plant, started.thrust_cmd);
     // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
     let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
     let mut t = 0.0;
-    let mut u = v.hover_thrust();
-    let (mut effort, mut chatter, mut feedback, mut saturated) = (0.0, 0.0, 0.0, 0.0);
+    // The feedback part of the command held now (u - its feedforward); the first command is
+    // the hover thrust, all feedforward.
+    let mut feedback = 0.0;
+    let (mut effort, mut chatter, mut saturated) = (0.0, 0.0, 0.0);
+    let mut previous_feedback = 0.0;
     for _ in 0..steps {
         let seen = match &sensed {
             Some(s) => Measured::estimate(s),
@@ -589,31 +615,9 @@ pub fn simulate_seed(
                 Measured::exact(z, vz)
             }
         };
-        u = pid.update(
-            &Reference {
-                z: r.z,
-                vz: r.vz,
-                thrust_ff: r.thrust_ff,
-            },
-            seen.z,
-            seen.vz,
-        );
-        if !u.is_finite() {
-            return Err(Error::Simulation {
-                t,
-                reason: format!(
-                    "non-finite thrust command {u} (measured z = {}, vz = {})",
-                    seen.z, seen.vz
-                ),
-            });
-        }
-        let ff = match scenario.controller.feedforward {
-            Feedforward::Hover => v.hover_thrust(),
-            Feedforward::Reference => r.thrust_ff,
-        };
-        effort += (u - ff) * (u - ff) * dt;
-        chatter += (u - ff - feedback) * (u - ff - feedback);
-        feedback = u - ff;
+        effort += feedback * feedback * dt;
+        chatter += (feedback - previous_feedback) * (feedback - previous_feedback);
+        previous_feedback = feedback;
         if u <= 0.0 || u >= u_max {
             saturated += dt;
         }
@@ -626,6 +630,27 @@ pub fn simulate_seed(
         if sensed.is_some() {
             sensed = Some(backend.step_sensing(t, dt, &held).map_err(|e| at(t, e))?);
         }
+        let reference = Reference {
+            z: r.z,
+            vz: r.vz,
+            thrust_ff: r.thrust_ff,
+        };
+        u = backend
+            .step_controller(t, dt, &reference, seen.z, seen.vz)
+            .map_err(|e| at(t, e))?;
+        if !u.is_finite() {
+            return Err(Error::Simulation {
+                t,
+                reason: format!(
+                    "non-finite thrust command {u} (measured z = {}, vz = {})",
+                    seen.z, seen.vz
+                ),
+            });
+        }
+        feedback = u - match scenario.controller.feedforward {
+            Feedforward::Hover => hover,
+            Feedforward::Reference => r.thrust_ff,
+        };
         r = backend.step_reference(t, dt).map_err(|e| at(t, e))?;
         t += dt;
     }
@@ -706,16 +731,19 @@ mod tests {
     fn feedforward_only_tracks_the_profile() {
         // Kp = Ki = Kd = 0 with the reference's feedforward m (az + g): the plant is the same
         // model as the profile, so it flies the profile open-loop. The only error is the
-        // sample-and-hold of the thrust: each profile's thrust jumps at t_start (sampled one
-        // period late), so the error is first order in dt. Check the size and the order.
+        // sample-and-hold of the thrust and the controller's computation delay: each
+        // profile's thrust jumps at t_start and reaches the plant up to two periods late, so
+        // the error is first order in dt. Check the size at 5 ms and the order below it
+        // (at 5 ms minimum time's late brake is partly clipped at T_max).
         for kind in ProfileKind::CORRECTED {
             let (coarse, _, _) = open_loop_descent_error(kind, 0.005);
             let (fine, _, _) = open_loop_descent_error(kind, 0.0005);
+            let (finer, _, _) = open_loop_descent_error(kind, 0.00005);
             assert!(coarse < 0.05, "{kind}: {coarse}");
             assert!(fine < 0.005, "{kind}: {fine}");
-            let ratio = fine / coarse;
+            let ratio = finer / fine;
             assert!(
-                (0.07..0.13).contains(&ratio),
+                (0.09..0.11).contains(&ratio),
                 "{kind}: first order in dt expected, ratio {ratio}"
             );
         }
@@ -723,7 +751,8 @@ mod tests {
 
     #[test]
     fn measurement_delay_feeds_old_measurements() {
-        // P only: thrust_cmd(t_k) = m g + Kp (z_ref(t_k) - z(t_{k-d})), z(t_j) = z(0) for j < 0.
+        // P only, with the controller's one-period computation delay: thrust_cmd(t_0) = m g and
+        // thrust_cmd(t_k) = m g + Kp (z_ref(t_{k-1}) - z(t_{k-1-d})), z(t_j) = z(0) for j < 0.
         for d in [0usize, 1, 3] {
             let mut s = Scenario::ideal(ProfileKind::MinimumEnergy);
             s.measurement_delay = d;
@@ -735,9 +764,10 @@ mod tests {
             let run = simulate(&mut NativeBackend::new(), &s, &g, true).expect("run");
             let tr = run.trace.expect("trace");
             let hover = s.vehicle.hover_thrust();
-            for k in 0..run.metrics.steps {
-                let z_seen = tr.z[k.saturating_sub(d)];
-                let want = (hover + 2.0 * (tr.z_ref[k] - z_seen)).clamp(0.0, s.vehicle.thrust_max());
+            assert_eq!(tr.thrust_cmd[0], hover);
+            for k in 1..=run.metrics.steps {
+                let z_seen = tr.z[(k - 1).saturating_sub(d)];
+                let want = (hover + 2.0 * (tr.z_ref[k - 1] - z_seen)).clamp(0.0, s.vehicle.thrust_max());
                 assert_eq!(tr.thrust_cmd[k], want, "delay {d}, step {k}");
             }
         }
@@ -745,19 +775,19 @@ mod tests {
 
     #[test]
     fn master_loop_matches_a_direct_computation() {
-        // The same open loop by hand: landing::Plant fed the profile's thrust_ff at t_k.
+        // The same open loop by hand: landing::Plant fed m g over the first period, then the
+        // profile's thrust_ff one period old (the controller's computation delay).
         let (_, run, s) = open_loop_descent_error(ProfileKind::MinimumEnergy, 0.005);
         let tr = run.trace.expect("trace");
         let profile = s.build_profile().expect("profile");
         let mut plant = landing::Plant::new(s.vehicle, s.h_start, 0.0).expect("plant");
+        let mut u = s.vehicle.hover_thrust();
         let mut t = 0.0;
         for k in 0..run.metrics.steps {
             assert_eq!(tr.z[k], plant.state().z, "z at step {k}");
-            assert_eq!(
-                tr.thrust_cmd[k],
-                profile.sample(t).thrust_ff.clamp(0.0, s.vehicle.thrust_max())
-            );
-            plant.step(profile.sample(t).thrust_ff, s.dt).expect("step");
+            assert_eq!(tr.thrust_cmd[k], u, "command at step {k}");
+            plant.step(u, s.dt).expect("step");
+            u = profile.sample(t).thrust_ff.clamp(0.0, s.vehicle.thrust_max());
             t += s.dt;
         }
         assert_eq!(*tr.z.last().expect("last"), plant.state().z);

@@ -14,7 +14,7 @@
 //! exact, instantaneous measurements and the whole thrust range.
 
 use crate::error::{check_range, Error, Result};
-use landing::control::ControllerOptions;
+use landing::control::{ControllerOptions, Gains, Pid};
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -233,6 +233,24 @@ impl Scenario {
         };
         let first = self.sensor.seed;
         (0..n as u64).map(move |i| first.wrapping_add(i))
+    }
+
+    /// The controller's upper thrust limit [N]: `thrust_margin` x the nominal vehicle's T_max
+    /// (the controller knows the nominal vehicle, not the plant's payload or battery state).
+    pub fn thrust_limit(&self) -> f64 {
+        self.thrust_margin * self.vehicle.thrust_max()
+    }
+
+    /// The controller of eq 60 with `gains` for this scenario: period `dt`, the nominal
+    /// vehicle's hover thrust, limits `[0, thrust_limit]`.
+    pub fn pid(&self, gains: &Gains) -> Result<Pid> {
+        Ok(Pid::new(
+            *gains,
+            self.controller,
+            self.dt,
+            self.vehicle.hover_thrust(),
+            self.thrust_limit(),
+        )?)
     }
 
     /// The plant's vehicle.

@@ -1,0 +1,101 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{cc52e9b9-9757-4e57-e320-da085b19ae28}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="N"/>
+    <Unit name="N.s/m"/>
+    <Unit name="N/(m.s)"/>
+    <Unit name="N/m"/>
+    <Unit name="kg"/>
+    <Unit name="m"/>
+    <Unit name="m/s"/>
+    <Unit name="m/s2"/>
+    <Unit name="s"/>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="State transitions of the FMI state machine"/>
+    <Category name="logStatusDiscard" description="Calls that returned Discard"/>
+    <Category name="logStatusError" description="Calls that returned Error"/>
+    <Category name="logStatusFatal" description="Calls that returned Fatal"/>
+    <Category name="logCalls" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
+  <ModelVariables>
+    <!-- index="1" -->
+    <ScalarVariable name="time" valueReference="0" description="Simulation time" causality="independent" variability="continuous">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index="2" -->
+    <ScalarVariable name="z_ref" valueReference="1" description="Altitude reference (from LandingReference)" causality="input" variability="continuous">
+      <Real unit="m" start="2.0"/>
+    </ScalarVariable>
+    <!-- index="3" -->
+    <ScalarVariable name="vz_ref" valueReference="2" description="Vertical velocity reference (from LandingReference)" causality="input" variability="continuous">
+      <Real unit="m/s" start="0.0"/>
+    </ScalarVariable>
+    <!-- index="4" -->
+    <ScalarVariable name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)" causality="input" variability="continuous">
+      <Real unit="N" start="0.6670800000000001"/>
+    </ScalarVariable>
+    <!-- index="5" -->
+    <ScalarVariable name="z" valueReference="4" description="Measured altitude (z_est from AltitudeSensing, or z from QuadrotorPlant)" causality="input" variability="continuous">
+      <Real unit="m" start="2.0"/>
+    </ScalarVariable>
+    <!-- index="6" -->
+    <ScalarVariable name="vz" valueReference="5" description="Measured vertical velocity (vz_est from AltitudeSensing, or vz from QuadrotorPlant)" causality="input" variability="continuous">
+      <Real unit="m/s" start="0.0"/>
+    </ScalarVariable>
+    <!-- index="7" -->
+    <ScalarVariable name="thrust_cmd" valueReference="6" description="Total thrust command in [0, thrust_max], computed from the inputs held over the last step (m g until the first step ends)" causality="output" variability="discrete">
+      <Real unit="N"/>
+    </ScalarVariable>
+    <!-- index="8" -->
+    <ScalarVariable name="Kp" valueReference="20" description="Proportional gain (eq 60)" causality="parameter" variability="fixed">
+      <Real unit="N/m" min="0.0" max="10000.0" start="0.8"/>
+    </ScalarVariable>
+    <!-- index="9" -->
+    <ScalarVariable name="Ki" valueReference="21" description="Integral gain (eq 60; the paper&apos;s K_I = 0.01)" causality="parameter" variability="fixed">
+      <Real unit="N/(m.s)" min="0.0" max="10000.0" start="0.01"/>
+    </ScalarVariable>
+    <!-- index="10" -->
+    <ScalarVariable name="Kd" valueReference="22" description="Derivative gain (eq 60)" causality="parameter" variability="fixed">
+      <Real unit="N.s/m" min="0.0" max="10000.0" start="0.3"/>
+    </ScalarVariable>
+    <!-- index="11" -->
+    <ScalarVariable name="derivative" valueReference="23" description="What the derivative term differentiates (1 = error, 2 = measurement)" causality="parameter" variability="fixed">
+      <Integer min="1" max="2" start="1"/>
+    </ScalarVariable>
+    <!-- index="12" -->
+    <ScalarVariable name="feedforward" valueReference="24" description="The feedforward thrust (1 = hover, 2 = reference)" causality="parameter" variability="fixed">
+      <Integer min="1" max="2" start="1"/>
+    </ScalarVariable>
+    <!-- index="13" -->
+    <ScalarVariable name="anti_windup" valueReference="25" description="Conditional integration: no integration while saturated further into the limit" causality="parameter" variability="fixed">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <!-- index="14" -->
+    <ScalarVariable name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)" causality="parameter" variability="fixed">
+      <Real unit="N" min="1e-9" max="10000.0" start="1.3065735071096325"/>
+    </ScalarVariable>
+    <!-- index="15" -->
+    <ScalarVariable name="sample_time" valueReference="27" description="Controller period; every step must be this long (Parrot: 0.005 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="1e-6" max="1.0" start="0.005"/>
+    </ScalarVariable>
+    <!-- index="16" -->
+    <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">
+      <Real unit="kg" min="1e-6" max="10000.0" start="0.068"/>
+    </ScalarVariable>
+    <!-- index="17" -->
+    <ScalarVariable name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed">
+      <Real unit="m/s2" min="0.01" max="100.0" start="9.81"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="7" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="7"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,65 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{ac45fcda-5093-fc1b-c595-5fd91a9ed86f}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
+  <UnitDefinitions>
+    <Unit name="N"/>
+    <Unit name="N.s/m"/>
+    <Unit name="N/(m.s)"/>
+    <Unit name="N/m"/>
+    <Unit name="kg"/>
+    <Unit name="m"/>
+    <Unit name="m/s"/>
+    <Unit name="m/s2"/>
+    <Unit name="s"/>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <Float64Type name="Force" unit="N"/>
+    <Float64Type name="Unit_N_s_per_m" unit="N.s/m"/>
+    <Float64Type name="Unit_N_per__m_s_" unit="N/(m.s)"/>
+    <Float64Type name="Unit_N_per_m" unit="N/m"/>
+    <Float64Type name="Mass" unit="kg"/>
+    <Float64Type name="Length" unit="m"/>
+    <Float64Type name="Velocity" unit="m/s"/>
+    <Float64Type name="Acceleration" unit="m/s2"/>
+    <Float64Type name="Time" unit="s"/>
+    <EnumerationType name="DerivativeOn" description="What the derivative term differentiates">
+      <Item name="error" value="1" description="The error: de = vz_ref - vz (eq 60)"/>
+      <Item name="measurement" value="2" description="The measurement: de = -vz (the Simulink model&apos;s - D_z vz)"/>
+    </EnumerationType>
+    <EnumerationType name="FeedforwardThrust" description="The thrust added to the PID&apos;s output">
+      <Item name="hover" value="1" description="Hover thrust m g (the Simulink model)"/>
+      <Item name="reference" value="2" description="The reference&apos;s thrust_ff = m (az_ref + g)"/>
+    </EnumerationType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="State transitions of the FMI state machine"/>
+    <Category name="logStatusDiscard" description="Calls that returned Discard"/>
+    <Category name="logStatusError" description="Calls that returned Error"/>
+    <Category name="logStatusFatal" description="Calls that returned Fatal"/>
+    <Category name="logCalls" description="Every FMI call with its arguments"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" description="Simulation time" causality="independent" variability="continuous" declaredType="Time"/>
+    <Float64 name="z_ref" valueReference="1" description="Altitude reference (from LandingReference)" causality="input" variability="continuous" declaredType="Length" start="2.0"/>
+    <Float64 name="vz_ref" valueReference="2" description="Vertical velocity reference (from LandingReference)" causality="input" variability="continuous" declaredType="Velocity" start="0.0"/>
+    <Float64 name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)" causality="input" variability="continuous" declaredType="Force" start="0.6670800000000001"/>
+    <Float64 name="z" valueReference="4" description="Measured altitude (z_est from AltitudeSensing, or z from QuadrotorPlant)" causality="input" variability="continuous" declaredType="Length" start="2.0"/>
+    <Float64 name="vz" valueReference="5" description="Measured vertical velocity (vz_est from AltitudeSensing, or vz from QuadrotorPlant)" causality="input" variability="continuous" declaredType="Velocity" start="0.0"/>
+    <Float64 name="thrust_cmd" valueReference="6" description="Total thrust command in [0, thrust_max], computed from the inputs held over the last step (m g until the first step ends)" causality="output" variability="discrete" declaredType="Force"/>
+    <Float64 name="Kp" valueReference="20" description="Proportional gain (eq 60)" causality="parameter" variability="fixed" declaredType="Unit_N_per_m" min="0.0" max="10000.0" start="0.8"/>
+    <Float64 name="Ki" valueReference="21" description="Integral gain (eq 60; the paper&apos;s K_I = 0.01)" causality="parameter" variability="fixed" declaredType="Unit_N_per__m_s_" min="0.0" max="10000.0" start="0.01"/>
+    <Float64 name="Kd" valueReference="22" description="Derivative gain (eq 60)" causality="parameter" variability="fixed" declaredType="Unit_N_s_per_m" min="0.0" max="10000.0" start="0.3"/>
+    <Enumeration name="derivative" valueReference="23" description="What the derivative term differentiates" causality="parameter" variability="fixed" declaredType="DerivativeOn" start="1"/>
+    <Enumeration name="feedforward" valueReference="24" description="The feedforward thrust" causality="parameter" variability="fixed" declaredType="FeedforwardThrust" start="1"/>
+    <Boolean name="anti_windup" valueReference="25" description="Conditional integration: no integration while saturated further into the limit" causality="parameter" variability="fixed" start="true"/>
+    <Float64 name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)" causality="parameter" variability="fixed" declaredType="Force" min="1e-9" max="10000.0" start="1.3065735071096325"/>
+    <Float64 name="sample_time" valueReference="27" description="Controller period; every step must be this long (Parrot: 0.005 s)" causality="parameter" variability="fixed" declaredType="Time" min="1e-6" max="1.0" start="0.005"/>
+    <Float64 name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed" declaredType="Mass" min="1e-6" max="10000.0" start="0.068"/>
+    <Float64 name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.01" max="100.0" start="9.81"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="6" dependencies=""/>
+    <InitialUnknown valueReference="6"/>
+  </ModelStructure>
+</fmiModelDescription>
