@@ -16,7 +16,7 @@ pub mod export;
 pub mod tables;
 pub mod tuning;
 
-pub use cosim::{bench, bundle, fmu, sim};
-pub use export::plot;
+pub use cosim::{bench, bundle, fmu, sim, starts};
+pub use export::{plot, ssp};
 pub use tables::{beta_table, energy, table1, traces};
 pub use tuning::{objective, robust, scenario, scenario_set, schedule, tune};

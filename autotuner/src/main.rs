@@ -118,6 +118,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Tune(a) => commands::tune(a)?,
         Command::Schedule(a) => commands::schedule(a)?,
         Command::Simulate(a) => commands::simulate(a)?,
+        Command::Ssp(a) => commands::ssp(a)?,
         Command::Evaluate(a) => commands::evaluate(a)?,
         Command::Bench(a) => commands::bench(a)?,
         Command::Bundle(a) => {

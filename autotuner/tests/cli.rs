@@ -648,6 +648,7 @@ fn tune_out_writes_every_table_matching_the_json() {
         "gains_parrot.m",
         "gains_minimum_time.params",
         "gains_minimum_time_ardupilot.parm",
+        "minimum_time.ssp",
     ] {
         let p = dir.join(f);
         assert!(p.is_file(), "{} missing", p.display());
@@ -663,7 +664,7 @@ fn tune_out_writes_every_table_matching_the_json() {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 7, "{names:?}");
+    assert_eq!(names.len(), 8, "{names:?}");
 }
 
 #[test]

@@ -3,21 +3,20 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg, SimulateArgs,
-    TuneArgs, WorstArg,
+    GainSpaceArg, InitialInputsArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg,
+    SimulateArgs, SspArgs, TuneArgs, WorstArg,
 };
 use crate::Failure;
 use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
-use autotuner::fmu::FmuBackend;
-use autotuner::fmu::FmuSet;
+use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
-use autotuner::scenario::Scenario;
+use autotuner::scenario::{InitialInputs, Scenario};
 use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, TuneOptions, TuneResult};
-use autotuner::{bench, bundle, plot};
+use autotuner::{bench, bundle, plot, ssp};
 use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains};
 use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
@@ -386,7 +385,14 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         }
     }
     if let Some(dir) = &a.out {
-        let written = export::write_all(dir, &table).map_err(fail)?;
+        let fmus = ssp_fmus(&a.backend.fmu_dir, a.quiet)?;
+        let mut packages = Vec::new();
+        for r in &table.profiles {
+            let s = scenario(r.profile, &a.scenario)?;
+            let bytes = ssp::archive(&s, &r.gains, &fmus).map_err(|e| fmus_failure(&a.backend.fmu_dir, e))?;
+            packages.push((format!("{}.ssp", r.profile), bytes));
+        }
+        let written = export::write_all(dir, &table, packages).map_err(fail)?;
         for w in &written.warnings {
             eprintln!("warning: {w}");
         }
@@ -520,7 +526,13 @@ pub fn scenario_set(a: &ScenarioSetArgs) -> Result<(ScenarioSet, Aggregate), Fai
 
 /// `simulate`.
 pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
-    let s = scenario(a.profile, &a.scenario)?;
+    let s = Scenario {
+        initial_inputs: match a.initial_inputs {
+            InitialInputsArg::Outputs => InitialInputs::Outputs,
+            InitialInputsArg::Zero => InitialInputs::Zero,
+        },
+        ..scenario(a.profile, &a.scenario)?
+    };
     let gains = match gains_of(&a.gains)? {
         Some(g) => g,
         None => tune::paper_gains(a.profile)
@@ -554,6 +566,42 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
         run.metrics.undershoot * 1e3,
         run.metrics.energy
     );
+    Ok(())
+}
+
+/// The FMI 2.0 archives an SSP package carries: `--fmu-dir` or the bundle's `2.0/`.
+fn ssp_fmus(fmu_dir: &Option<PathBuf>, quiet: bool) -> Result<FmuPaths, Failure> {
+    Ok(FmuPaths::in_dir(&match fmu_dir {
+        Some(d) => d.clone(),
+        None => default_bundle(quiet)?.join("2.0"),
+    }))
+}
+
+/// A packaging error: a usage error when the archives came from `--fmu-dir`.
+fn fmus_failure(fmu_dir: &Option<PathBuf>, e: Error) -> Failure {
+    match (fmu_dir, &e) {
+        (Some(d), Error::Fmu { .. } | Error::Variable { .. } | Error::Io { .. }) => {
+            Failure::Usage(format!("--fmu-dir {}: {e}", d.display()))
+        }
+        _ => fail(e),
+    }
+}
+
+/// `ssp`.
+pub fn ssp(a: SspArgs) -> Result<(), Failure> {
+    let s = scenario(a.profile, &a.scenario)?;
+    let gains = match gains_of(&a.gains)? {
+        Some(g) => g,
+        None => tune::paper_gains(a.profile)
+            .ok_or_else(|| Failure::Usage(format!("{} has no Table 2 gains: give --kp and --kd", a.profile)))?,
+    };
+    let fmus = ssp_fmus(&a.fmu_dir, false)?;
+    let bytes = ssp::archive(&s, &gains, &fmus).map_err(|e| match e {
+        Error::Invalid { .. } => Failure::Usage(e.to_string()),
+        e => fmus_failure(&a.fmu_dir, e),
+    })?;
+    export::write_atomic(&[(a.out.clone(), bytes)]).map_err(fail)?;
+    eprintln!("wrote {}", a.out.display());
     Ok(())
 }
 

@@ -46,6 +46,9 @@ pub enum Command {
     Schedule(ScheduleArgs),
     /// One closed-loop run with given gains: CSV time series and an SVG plot (Figure 13).
     Simulate(SimulateArgs),
+    /// An SSP 1.0 package of the closed loop with given gains (the four FMI 2.0 FMUs, their
+    /// connections, the scenario and the gains as parameter values) for any SSP host.
+    Ssp(SspArgs),
     /// The metrics of given gains (default: the paper's Table 2 gains) on each profile.
     Evaluate(EvaluateArgs),
     /// Closed-loop evaluations per second (native vs FMU 2.0 vs FMU 3.0) and tune wall time on
@@ -56,7 +59,8 @@ pub enum Command {
 /// Where the closed loop runs.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum BackendArg {
-    /// The QuadrotorPlant, LandingReference and AltitudeSensing FMUs, through the `fmi` crate.
+    /// The QuadrotorPlant, LandingReference, AltitudeSensing and AltitudeController FMUs,
+    /// through the `fmi` crate.
     Fmu,
     /// The `landing` crate directly (the baseline).
     Native,
@@ -82,8 +86,9 @@ pub struct BackendArgs {
     /// FMI version of the bundled FMUs.
     #[arg(long, value_enum, default_value_t = FmiVersionArg::V2)]
     pub fmi_version: FmiVersionArg,
-    /// Folder with QuadrotorPlant.fmu, LandingReference.fmu and AltitudeSensing.fmu (default: the bundle in
-    /// target/fmu/<version>, built first if needed).
+    /// Folder with QuadrotorPlant.fmu, LandingReference.fmu, AltitudeSensing.fmu and
+    /// AltitudeController.fmu (default: the bundle in target/fmu/<version>, built first if
+    /// needed).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
 }
@@ -276,7 +281,8 @@ pub struct TuneArgs {
     /// Swarm size (particle_swarm).
     #[arg(long, default_value_t = 24)]
     pub particles: usize,
-    /// Write gains.json, gains.csv, gains.md, gains.h and PX4 .params files here.
+    /// Write gains.json, gains.csv, gains.md, gains.h, gains_parrot.m, PX4 .params and ArduPilot
+    /// .parm files and one SSP 1.0 package <profile>.ssp per profile here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
     /// Tune on a scenario set (the plant's mass, battery sag, motor lag, sensor noise drawn from
@@ -419,6 +425,40 @@ pub struct SimulateArgs {
     /// Write an SVG plot of reference vs altitude and of thrust here.
     #[arg(long)]
     pub svg: Option<std::path::PathBuf>,
+    /// What the inputs hold over the first step: outputs (the connected outputs at t = 0, as
+    /// after an FMI initialisation exchange: the tuner, libcosim) or zero (fmpy 0.3's
+    /// simulate_ssp, which starts every connector at 0).
+    #[arg(long, value_enum, default_value_t = InitialInputsArg::Outputs)]
+    pub initial_inputs: InitialInputsArg,
+}
+
+/// What the inputs hold over the first step.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum InitialInputsArg {
+    /// The connected outputs at t = 0.
+    Outputs,
+    /// Zero (fmpy's simulate_ssp).
+    Zero,
+}
+
+/// Arguments of `ssp`.
+#[derive(Debug, clap::Args)]
+pub struct SspArgs {
+    /// The profile.
+    #[arg(long, default_value = "minimum_energy")]
+    pub profile: landing::ProfileKind,
+    /// Gains (default: the paper's Table 2 gains of the profile).
+    #[command(flatten)]
+    pub gains: GainArgs,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Folder with the four FMI 2.0 FMUs to package (default: the bundle in target/fmu/2.0,
+    /// built first if needed).
+    #[arg(long)]
+    pub fmu_dir: Option<std::path::PathBuf>,
+    /// The package to write (e.g. minimum_energy.ssp).
+    #[arg(long)]
+    pub out: std::path::PathBuf,
 }
 
 /// Arguments of `evaluate`.

@@ -6,3 +6,4 @@ pub mod bench;
 pub mod bundle;
 pub mod fmu;
 pub mod sim;
+pub mod starts;

@@ -36,7 +36,7 @@
 //! AltitudeController FMUs. Both produce the same numbers because the FMUs run the same code.
 
 use crate::error::{Error, Result};
-use crate::scenario::SensingMode;
+use crate::scenario::{InitialInputs, SensingMode};
 use crate::scenario::{Metric, Scenario};
 use landing::control::{Feedforward, Gains, Pid, Reference};
 use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle};
@@ -530,6 +530,19 @@ impl Scorer {
     }
 }
 
+/// Plant outputs of zero (the inputs a zero first exchange feeds the sensing chain).
+const ZERO_PLANT: PlantOutput = PlantOutput {
+    z: 0.0,
+    vz: 0.0,
+    az: 0.0,
+    thrust: 0.0,
+    omega: 0.0,
+    power: 0.0,
+    energy: 0.0,
+    on_ground: false,
+    touchdown_speed: 0.0,
+};
+
 /// What the controller measures at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Measured {
@@ -587,8 +600,7 @@ pub fn simulate_seed(
         }
         (false, _) => None,
     };
-    let horizon = scenario.horizon_for(started.duration);
-    let steps = ((horizon / dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+    let steps = step_count(scenario, started.duration);
     let hover = scenario.vehicle.hover_thrust();
     let u_max = scenario.thrust_limit();
     let mut scorer = Scorer::new(scenario);
@@ -600,13 +612,14 @@ pub fn simulate_seed(
     // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
     let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
+    let zero_first = scenario.initial_inputs == InitialInputs::Zero;
     let mut t = 0.0;
     // The feedback part of the command held now (u - its feedforward); the first command is
     // the hover thrust, all feedforward.
     let mut feedback = 0.0;
     let (mut effort, mut chatter, mut saturated) = (0.0, 0.0, 0.0);
     let mut previous_feedback = 0.0;
-    for _ in 0..steps {
+    for k in 0..steps {
         let seen = match &sensed {
             Some(s) => Measured::estimate(s),
             None => {
@@ -625,18 +638,23 @@ pub fn simulate_seed(
         if let Some(tr) = trace.as_mut() {
             tr.push(t, &r, &p, &seen, u);
         }
-        let held = p;
-        p = backend.step_plant(t, dt, u).map_err(|e| at(t, e))?;
-        if sensed.is_some() {
-            sensed = Some(backend.step_sensing(t, dt, &held).map_err(|e| at(t, e))?);
-        }
-        let reference = Reference {
-            z: r.z,
-            vz: r.vz,
-            thrust_ff: r.thrust_ff,
+        // The inputs held over [t, t + dt]: the outputs at t (zero over a zero first step).
+        let (held_u, held_p, held_r, held_m) = if zero_first && k == 0 {
+            (0.0, ZERO_PLANT, Reference::default(), Measured::exact(0.0, 0.0))
+        } else {
+            let r = Reference {
+                z: r.z,
+                vz: r.vz,
+                thrust_ff: r.thrust_ff,
+            };
+            (u, p, r, seen)
         };
+        p = backend.step_plant(t, dt, held_u).map_err(|e| at(t, e))?;
+        if sensed.is_some() {
+            sensed = Some(backend.step_sensing(t, dt, &held_p).map_err(|e| at(t, e))?);
+        }
         u = backend
-            .step_controller(t, dt, &reference, seen.z, seen.vz)
+            .step_controller(t, dt, &held_r, held_m.z, held_m.vz)
             .map_err(|e| at(t, e))?;
         if !u.is_finite() {
             return Err(Error::Simulation {
@@ -649,7 +667,7 @@ pub fn simulate_seed(
         }
         feedback = u - match scenario.controller.feedforward {
             Feedforward::Hover => hover,
-            Feedforward::Reference => r.thrust_ff,
+            Feedforward::Reference => held_r.thrust_ff,
         };
         r = backend.step_reference(t, dt).map_err(|e| at(t, e))?;
         t += dt;
@@ -664,6 +682,12 @@ pub fn simulate_seed(
         metrics: scorer.finish(&p, t, steps, effort, chatter, saturated),
         trace,
     })
+}
+
+/// The number of controller periods of a run of `s` over a profile lasting `duration` [s]:
+/// the horizon in steps of `dt`, rounded up (at least 1).
+pub fn step_count(s: &Scenario, duration: f64) -> usize {
+    ((s.horizon_for(duration) / s.dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize
 }
 
 /// Adds the time to errors that lack one.

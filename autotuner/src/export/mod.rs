@@ -27,6 +27,7 @@
 //! to the vehicle's own tuning.
 
 pub mod plot;
+pub mod ssp;
 
 use crate::error::{Error, Result};
 use crate::objective::Evaluation;
@@ -420,9 +421,10 @@ pub struct Written {
     pub warnings: Vec<String>,
 }
 
-/// Writes `gains.json`, `gains.csv`, `gains.md`, `gains.h` and `gains_<profile>.params` to `dir`
-/// (created if missing), atomically as a set.
-pub fn write_all(dir: &Path, t: &GainTable) -> Result<Written> {
+/// Writes `gains.json`, `gains.csv`, `gains.md`, `gains.h`, `gains_parrot.m`, one PX4 and one
+/// ArduPilot parameter file per profile, and the `extra` files (name, bytes: the SSP packages)
+/// to `dir` (created if missing), atomically as a set.
+pub fn write_all(dir: &Path, t: &GainTable, extra: Vec<(String, Vec<u8>)>) -> Result<Written> {
     let mut files = vec![
         ("gains.json".to_string(), to_json(t)?),
         ("gains.csv".to_string(), to_csv(t)),
@@ -439,7 +441,12 @@ pub fn write_all(dir: &Path, t: &GainTable) -> Result<Written> {
         files.push((format!("gains_{}_ardupilot.parm", r.profile), text));
         warnings.extend(w);
     }
-    let files: Vec<(PathBuf, String)> = files.into_iter().map(|(n, c)| (dir.join(n), c)).collect();
+    let files: Vec<(PathBuf, Vec<u8>)> = files
+        .into_iter()
+        .map(|(n, c)| (n, c.into_bytes()))
+        .chain(extra)
+        .map(|(n, c)| (dir.join(n), c))
+        .collect();
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     write_atomic(&files)?;
     Ok(Written {
@@ -457,7 +464,7 @@ fn io(p: &Path, source: std::io::Error) -> Error {
 
 /// Writes every `(path, contents)` to a temporary file beside its target, then renames them all;
 /// on any error before the renames, removes the temporaries and leaves the targets untouched.
-pub fn write_atomic(files: &[(PathBuf, String)]) -> Result<()> {
+pub fn write_atomic<C: AsRef<[u8]>>(files: &[(PathBuf, C)]) -> Result<()> {
     let mut temps: Vec<PathBuf> = Vec::with_capacity(files.len());
     let cleanup = |temps: &[PathBuf]| {
         for t in temps {
@@ -472,7 +479,7 @@ pub fn write_atomic(files: &[(PathBuf, String)]) -> Result<()> {
         let r = (|| -> std::io::Result<()> {
             use std::io::Write as _;
             let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(contents.as_bytes())?;
+            f.write_all(contents.as_ref())?;
             f.sync_all()
         })();
         match r {
@@ -645,7 +652,7 @@ mod tests {
     #[test]
     fn writes_all_or_nothing() {
         let dir = tempfile::tempdir().expect("tempdir");
-        let w = write_all(dir.path(), &table()).expect("writes");
+        let w = write_all(dir.path(), &table(), Vec::new()).expect("writes");
         assert_eq!(
             w.paths.len(),
             11,

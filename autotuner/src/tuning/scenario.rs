@@ -61,6 +61,19 @@ impl SensingMode {
     }
 }
 
+/// What the inputs hold over the first communication step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialInputs {
+    /// The connected outputs at t = 0, as an FMI initialisation exchange leaves them (libcosim,
+    /// the tuner).
+    #[default]
+    Outputs,
+    /// Zero: fmpy 0.3's `simulate_ssp` starts every connector at 0, so the first step of every
+    /// FMU runs on zero inputs (to reproduce such a host's run).
+    Zero,
+}
+
 /// The tracking metric of e(t) = z_ref(t) - z(t).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -164,6 +177,8 @@ pub struct Scenario {
     /// `chatter_weight * (rms(thrust_cmd_k - thrust_cmd_{k-1}) / (m g))^2` (see
     /// [`crate::objective`]).
     pub chatter_weight: f64,
+    /// What the inputs hold over the first step (the connected outputs at t = 0).
+    pub initial_inputs: InitialInputs,
 }
 
 impl Scenario {
@@ -211,6 +226,7 @@ impl Scenario {
             noise_seeds: 4,
             thrust_margin: 1.0,
             chatter_weight: 0.0,
+            initial_inputs: InitialInputs::Outputs,
         }
     }
 
@@ -413,6 +429,7 @@ impl Scenario {
             "sensing": self.sensing.as_str(),
             "thrust_margin": self.thrust_margin,
             "chatter_weight": self.chatter_weight,
+            "initial_inputs": self.initial_inputs,
             "noise_seeds": self.seeds().collect::<Vec<_>>(),
             "sensor": (self.sensing == SensingMode::Realistic).then(|| {
                 let c = self.sensor_for(self.sensor.seed);
