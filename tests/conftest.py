@@ -1,7 +1,7 @@
-"""Shared fixtures and helpers for the fmpy tests of the three co-simulation FMUs.
+"""Shared fixtures and helpers for the fmpy tests of the four co-simulation FMUs.
 
 The FMUs are located through AUTOTUNER_FMU_DIR (default <repo>/target/fmu, laid out as
-{2.0,3.0}/{QuadrotorPlant,LandingReference,AltitudeSensing}.fmu) and the native reference numbers come from
+{2.0,3.0}/{QuadrotorPlant,LandingReference,AltitudeSensing,AltitudeController}.fmu) and the native reference numbers come from
 the CLI at AUTOTUNER_BIN (default <repo>/target/release/autotuner). Both are produced by
 `cargo run --release -p autotuner -- bundle`; if either is missing the tests FAIL (they never
 skip), because CI always bundles first.
