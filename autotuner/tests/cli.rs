@@ -258,7 +258,7 @@ fn plant_trace_refuses_nan_and_words_naming_the_file_and_line() {
 // 2. FMU inputs. With `--fmu-dir` the folder is the user's argument, so every archive it holds
 // that cannot be imported, checked or instantiated is a usage error: exit 2, from
 // `commands::backend`, whose message starts with `--fmu-dir DIR:` and names the archive (and
-// the variable, for a mismatch).
+// the variable, for a mismatch); the same for `--plant-fmu FILE:` and the plant it names.
 // ---------------------------------------------------------------------------------------------
 
 /// `$AUTOTUNER_FMU_DIR/<version>` (or `None` after saying why), with all four archives
@@ -556,6 +556,88 @@ fn reference_fmu_in_the_plant_slot_names_the_variable() {
             &[utf8(&d.join(PLANT)), "variable 'thrust_cmd'", "missing"],
         );
     }
+}
+
+#[test]
+fn missing_plant_fmu_is_refused_naming_the_flag() {
+    // Needs no bundle: the plant is read first. Exit 2 like --fmu-dir: the file is the user's.
+    let own = "/nonexistent/own.fmu";
+    let r = run(&[
+        "simulate",
+        "--fmu-dir",
+        "/nonexistent/fmu",
+        "--plant-fmu",
+        own,
+        "--kp",
+        "4",
+        "--kd",
+        "0.5",
+    ]);
+    assert_fails(&r, 2, "--plant-fmu", &[own, "no such file"]);
+    let r = run(&["tune", "--backend", "native", "--plant-fmu", own]);
+    assert_fails(&r, 2, "--plant-fmu", &[own, "--backend fmu"]);
+}
+
+#[test]
+fn plant_fmu_problems_name_the_flag_that_gave_the_file() {
+    for version in ["2.0", "3.0"] {
+        let Some(real) = fmu_dir(version) else { return };
+        // The reference where the plant should be: --plant-fmu, the file and the variable.
+        let wrong = real.join(REFERENCE);
+        let r = run(&["evaluate", "--fmu-dir", utf8(&real), "--plant-fmu", utf8(&wrong)]);
+        assert_fails(
+            &r,
+            2,
+            "--plant-fmu",
+            &[utf8(&wrong), "variable 'thrust_cmd'", "missing"],
+        );
+        assert!(r.stdout.is_empty(), "{}", r.stdout);
+        // A good plant and a broken reference in the folder: --fmu-dir's problem.
+        let root = scratch();
+        let d = root.path().join("dir");
+        fs::create_dir_all(&d).expect("dir");
+        fs::write(d.join(REFERENCE), b"not an FMU").expect("write");
+        let r = run(&[
+            "evaluate",
+            "--fmu-dir",
+            utf8(&d),
+            "--plant-fmu",
+            utf8(&real.join(PLANT)),
+        ]);
+        assert_fails(&r, 2, "--fmu-dir", &[utf8(&d.join(REFERENCE))]);
+        assert!(!r.stderr.contains("--plant-fmu"), "{}", r.stderr);
+    }
+}
+
+#[test]
+fn plant_fmu_of_the_other_fmi_version_flies_the_same_run() {
+    // Our FMI 3.0 plant with the FMI 2.0 reference, sensing and controller: the same numbers,
+    // and no notes (it meets the whole plant contract).
+    let (Some(v2), Some(v3)) = (fmu_dir("2.0"), fmu_dir("3.0")) else {
+        return;
+    };
+    let root = scratch();
+    let (bundle, mixed) = (root.path().join("bundle.csv"), root.path().join("mixed.csv"));
+    assert_ok(&simulate_fmu(&v2, &bundle, None, None));
+    let plant = v3.join(PLANT);
+    let args = [
+        "simulate",
+        "--fmu-dir",
+        utf8(&v2),
+        "--plant-fmu",
+        utf8(&plant),
+        "--kp",
+        "4",
+        "--kd",
+        "0.5",
+        "--csv",
+        utf8(&mixed),
+    ];
+    let r = run(&args);
+    assert_ok(&r);
+    assert!(!r.stderr.contains("note:"), "{}", r.stderr);
+    let read = |p: &Path| fs::read_to_string(p).expect("csv");
+    assert_eq!(read(&bundle), read(&mixed));
 }
 
 #[test]

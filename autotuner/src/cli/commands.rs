@@ -9,8 +9,7 @@ use crate::cli::{
 use crate::Failure;
 use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
-use autotuner::fmu::FmuBackend;
-use autotuner::fmu::FmuSet;
+use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
 use autotuner::scenario::Scenario;
@@ -27,7 +26,8 @@ use std::path::PathBuf;
 /// Maps a library error: bad values are usage errors.
 fn fail(e: Error) -> Failure {
     match e {
-        Error::Invalid { .. } | Error::Landing(_) => Failure::Usage(e.to_string()),
+        // Variable: a run the plant FMU cannot be set up for (`FmuSet::check_scenario`).
+        Error::Invalid { .. } | Error::Landing(_) | Error::Variable { .. } => Failure::Usage(e.to_string()),
         other => Failure::Run(other.to_string()),
     }
 }
@@ -106,30 +106,43 @@ fn default_bundle(quiet: bool) -> Result<PathBuf, Failure> {
     bundle::ensure(&bundle::default_workspace(), quiet).map_err(Failure::Run)
 }
 
-/// The backend from the flags; FMU load problems with a user-given folder are usage errors.
+/// The backend from the flags; FMU load problems with a user-given file or folder are usage
+/// errors naming the flag (`--plant-fmu` for the plant when given, else `--fmu-dir`). Notes on
+/// what a plant lacks of the contract go to stderr unless `quiet`.
 pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
     match a.backend {
-        BackendArg::Native => Ok(BackendSpec::Native),
+        BackendArg::Native => match &a.plant_fmu {
+            Some(p) => Err(Failure::Usage(format!(
+                "--plant-fmu {} needs --backend fmu (the native backend flies landing's plant)",
+                p.display()
+            ))),
+            None => Ok(BackendSpec::Native),
+        },
         BackendArg::Fmu => {
             let (dir, given) = match &a.fmu_dir {
                 Some(d) => (d.clone(), true),
                 None => (default_bundle(quiet)?.join(version_dir(a.fmi_version)), false),
             };
-            // Importing does not load the binaries: instantiate once here (the pair stays in this
-            // thread's pool) so a missing or broken binary is refused up front, instead of every
-            // run failing and `tune`/`evaluate` reporting failed-run costs with exit 0.
-            let set = FmuSet::from_dir(&dir).and_then(|set| {
-                autotuner::fmu::with_thread_backend(&set, |_| Ok(()))?;
-                Ok(set)
-            });
-            let set = set.map_err(|e| {
-                let m = format!("--fmu-dir {}: {e}", dir.display());
-                if given {
-                    Failure::Usage(m)
-                } else {
-                    Failure::Run(m)
+            let mut paths = FmuPaths::in_dir(&dir);
+            if let Some(p) = &a.plant_fmu {
+                paths.plant = p.clone();
+            }
+            let set = FmuSet::load(&paths).map_err(|e| match (&a.plant_fmu, e.part) {
+                (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
+                _ => {
+                    let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
+                    if given {
+                        Failure::Usage(m)
+                    } else {
+                        Failure::Run(m)
+                    }
                 }
             })?;
+            if !quiet {
+                for note in set.plant_notes() {
+                    eprintln!("note: plant {}: {note}", paths.plant.display());
+                }
+            }
             Ok(BackendSpec::Fmu(set))
         }
     }
@@ -647,14 +660,14 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     }
     let fmu = Evaluator::new(
         s.clone(),
-        BackendSpec::Fmu(FmuSet::from_dir(&root.join("2.0")).map_err(fail)?),
+        BackendSpec::Fmu(FmuSet::from_dir(&root.join("2.0")).map_err(|e| fail(e.into()))?),
     )
     .map_err(fail)?;
     let steps = (a.seconds * 2e6) as usize;
     let native_ns = bench::bench_plant_steps(&mut NativeBackend::new(), &s, steps).map_err(fail)?;
     let mut plant_ns = vec![("native".to_string(), native_ns)];
     for v in ["2.0", "3.0"] {
-        let set = FmuSet::from_dir(&root.join(v)).map_err(fail)?;
+        let set = FmuSet::from_dir(&root.join(v)).map_err(|e| fail(e.into()))?;
         let mut b = FmuBackend::new(&set).map_err(fail)?;
         plant_ns.push((
             format!("fmu {v}"),

@@ -83,9 +83,14 @@ pub struct BackendArgs {
     #[arg(long, value_enum, default_value_t = FmiVersionArg::V2)]
     pub fmi_version: FmiVersionArg,
     /// Folder with QuadrotorPlant.fmu, LandingReference.fmu and AltitudeSensing.fmu (default: the bundle in
-    /// target/fmu/<version>, built first if needed).
+    /// target/fmu/<version>, built first if needed; its plant is not read with --plant-fmu).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
+    /// A plant FMU (FMI 2.0 or 3.0) to tune instead of the bundle's QuadrotorPlant: input
+    /// thrust_cmd [N], outputs z [m], vz [m/s], az [m/s2], parameter z0 [m], the rest optional
+    /// (README, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
+    #[arg(long, value_name = "FILE")]
+    pub plant_fmu: Option<std::path::PathBuf>,
 }
 
 /// The experiment (Section 9): hover at h_start, descend along the profile from t_start.

@@ -6,7 +6,9 @@
 //!   archive first (`fmi::import::peek_descr_path`).
 //! - The variables the loop uses are looked up by name in `modelDescription.xml` and checked for
 //!   type, causality and unit (declared on the variable or on its declared type); a missing or
-//!   mismatched one is an [`Error::Variable`] naming it.
+//!   mismatched one is an [`Error::Variable`] naming it. The plant may be any FMU that meets the
+//!   plant contract (the doc comment on `PLANT_THRUST_CMD`: required and optional variables,
+//!   and what the tuner does without an optional one); the other three must be ours.
 //! - Instances are not `Send`, so each worker thread instantiates one plant, one reference, one
 //!   sensing chain and one controller the first time it evaluates with a set
 //!   ([`with_thread_backend`]) and keeps them in a thread-local pool; every later run on that thread re-uses them through `reset`, then sets
@@ -202,16 +204,42 @@ fn same_unit(a: &str, b: &str) -> bool {
     norm(a) == norm(b)
 }
 
-fn lookup(desc: &Description, fmu: &str, s: &Spec) -> Result<Var> {
-    let err = |problem: String| Error::Variable {
+/// How a variable's unit is checked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Units {
+    /// Declared (on the variable or on its declared type) and equal to the spec's: our FMUs.
+    Declared,
+    /// Equal to the spec's when declared; an undeclared unit is taken to be the spec's (a
+    /// user's plant: pythonfmu 0.7 cannot declare units).
+    IfDeclared,
+}
+
+fn variable_error(fmu: &str, name: &str, problem: String) -> Error {
+    Error::Variable {
         fmu: fmu.to_string(),
-        name: s.name.to_string(),
+        name: name.to_string(),
         problem,
+    }
+}
+
+fn missing(fmu: &str, name: &str) -> Error {
+    variable_error(fmu, name, "missing from modelDescription.xml".into())
+}
+
+/// `s` as `desc` declares it, checked for causality, type and unit (`units`); None if `desc`
+/// has no variable of that name. A unit taken on trust ([`Units::IfDeclared`]) adds the
+/// variable's name to `unitless`.
+fn find(
+    desc: &Description,
+    fmu: &str,
+    s: &Spec,
+    units: Units,
+    unitless: &mut Vec<&'static str>,
+) -> Result<Option<Var>> {
+    let Some(v) = desc.variables.get(s.name) else {
+        return Ok(None);
     };
-    let v = desc
-        .variables
-        .get(s.name)
-        .ok_or_else(|| err("missing from modelDescription.xml".into()))?;
+    let err = |problem: String| variable_error(fmu, s.name, problem);
     if v.causality != s.causality {
         return Err(err(format!(
             "causality is '{}', expected '{}'",
@@ -222,35 +250,27 @@ fn lookup(desc: &Description, fmu: &str, s: &Spec) -> Result<Var> {
         return Err(err(format!("type is {:?}, expected one of {:?}", v.kind, s.kinds)));
     }
     if let Some(u) = s.unit {
-        match &v.unit {
-            Some(have) if same_unit(have, u) => {}
-            Some(have) => return Err(err(format!("unit is '{have}', expected '{u}'"))),
-            None => return Err(err(format!("has no unit, expected '{u}'"))),
+        match (&v.unit, units) {
+            (Some(have), _) if same_unit(have, u) => {}
+            (Some(have), _) => return Err(err(format!("unit is '{have}', expected '{u}'"))),
+            (None, Units::Declared) => return Err(err(format!("has no unit, expected '{u}'"))),
+            (None, Units::IfDeclared) => unitless.push(s.name),
         }
     }
-    Ok(Var {
+    Ok(Some(Var {
         vr: v.vr,
         enumeration: v.kind == VarKind::Enumeration,
         name: s.name,
-    })
+    }))
 }
 
-/// The vehicle parameters both FMUs take.
-#[derive(Debug, Clone, Copy)]
-struct VehicleVars {
-    m: Var,
-    g: Var,
-    ct: Var,
-    cq: Var,
-    rho: Var,
-    r: Var,
-    omega_max: Var,
-    omega_min: Var,
-    n_rotors: Var,
-    eta: Var,
-    tau_motor: Var,
+/// `s`, which must be there with its declared unit (our FMUs).
+fn lookup(desc: &Description, fmu: &str, s: &Spec) -> Result<Var> {
+    find(desc, fmu, s, Units::Declared, &mut Vec::new())?.ok_or_else(|| missing(fmu, s.name))
 }
 
+/// The vehicle parameters, in the order of [`vehicle_values`]: all required of the
+/// LandingReference, optional for a plant.
 const VEHICLE_SPECS: [Spec; 11] = [
     spec("m", "parameter", REAL, Some("kg")),
     spec("g", "parameter", REAL, Some("m/s2")),
@@ -265,41 +285,127 @@ const VEHICLE_SPECS: [Spec; 11] = [
     spec("tau_motor", "parameter", REAL, Some("s")),
 ];
 
-impl VehicleVars {
-    fn map(desc: &Description, fmu: &str) -> Result<Self> {
-        let v: Vec<Var> = VEHICLE_SPECS
-            .iter()
-            .map(|s| lookup(desc, fmu, s))
-            .collect::<Result<_>>()?;
-        Ok(VehicleVars {
-            m: v[0],
-            g: v[1],
-            ct: v[2],
-            cq: v[3],
-            rho: v[4],
-            r: v[5],
-            omega_max: v[6],
-            omega_min: v[7],
-            n_rotors: v[8],
-            eta: v[9],
-            tau_motor: v[10],
-        })
+/// A vehicle parameter's value (`n_rotors` is an Integer, the others Real).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Value {
+    Real(f64),
+    Int(u32),
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Value::Real(x) => write!(f, "{x}"),
+            Value::Int(n) => write!(f, "{n}"),
+        }
     }
 }
 
-#[derive(Debug, Clone, Copy)]
-struct PlantVars {
-    thrust_cmd: Var,
-    /// z, vz, az, thrust, omega, power, energy, touchdown_speed (one get call).
-    reals: [u32; 8],
-    on_ground: Var,
-    z0: Var,
-    vz0: Var,
-    vehicle: VehicleVars,
+/// The parameters of `v` in the order of [`VEHICLE_SPECS`].
+fn vehicle_values(v: &landing::Vehicle) -> [Value; 11] {
+    use Value::Real as R;
+    [
+        R(v.mass),
+        R(v.g),
+        R(v.ct),
+        R(v.cq),
+        R(v.rho),
+        R(v.r),
+        R(v.omega_max),
+        R(v.omega_min),
+        Value::Int(v.n_rotors),
+        R(v.eta),
+        R(v.tau_motor),
+    ]
 }
 
-const PLANT_SPECS: [Spec; 14] = [
-    spec("thrust_cmd", "input", REAL, Some("N")),
+/// An FMU's vehicle parameters in the order of [`VEHICLE_SPECS`] (None: it has no such
+/// parameter).
+#[derive(Debug, Clone, Copy)]
+struct VehicleVars([Option<Var>; 11]);
+
+impl VehicleVars {
+    /// Each parameter as `get` finds it.
+    fn map(mut get: impl FnMut(&Spec) -> Result<Option<Var>>) -> Result<Self> {
+        let mut vars = [None; 11];
+        for (var, s) in vars.iter_mut().zip(&VEHICLE_SPECS) {
+            *var = get(s)?;
+        }
+        Ok(VehicleVars(vars))
+    }
+
+    /// The names of the parameters the FMU lacks.
+    fn absent(&self) -> Vec<&'static str> {
+        VEHICLE_SPECS
+            .iter()
+            .zip(&self.0)
+            .filter(|(_, v)| v.is_none())
+            .map(|(s, _)| s.name)
+            .collect()
+    }
+
+    /// Refuses `v` if it needs a value for a parameter the FMU `fmu` lacks: such a parameter is
+    /// taken to hold the nominal Rolling Spider's value, so a run that wants another (a
+    /// scenario's heavier plant, sagging battery or motor lag) cannot be flown on this FMU.
+    fn check(&self, fmu: &str, v: &landing::Vehicle) -> Result<()> {
+        let nominal = vehicle_values(&landing::Vehicle::rolling_spider());
+        let wanted = VEHICLE_SPECS.iter().zip(&self.0).zip(vehicle_values(v)).zip(nominal);
+        for (((s, var), want), assumed) in wanted {
+            if var.is_none() && want != assumed {
+                let unit = s.unit.map_or(String::new(), |u| format!(" {u}"));
+                return Err(variable_error(
+                    fmu,
+                    s.name,
+                    format!(
+                        "the run needs the plant's {} = {want}{unit}, but the plant has no such \
+                         parameter (without it, it is taken to be the Rolling Spider's \
+                         {assumed}{unit}); give the plant the parameter or keep the scenario at the \
+                         nominal value",
+                        s.name
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The plant contract: what an FMU must have to be tuned as the plant (ours, QuadrotorPlant,
+/// has all of it; README, "Bring your own plant", has the same table). FMI 2.0 or 3.0, any
+/// model name. Types: Real = FMI 2.0 Real / FMI 3.0 Float64; Integer = Integer / Int32 (or an
+/// enumeration). A unit is checked when the variable (or its declared type) declares one; an
+/// undeclared unit is taken to be the contract's, with a note (pythonfmu 0.7 declares none).
+/// Variables beyond the contract are left alone.
+///
+/// | name | causality | type | unit | | without it |
+/// |---|---|---|---|---|---|
+/// | `thrust_cmd` | input | Real | N | required | - |
+/// | `z` | output | Real | m | required | - |
+/// | `vz` | output | Real | m/s | required | - |
+/// | `az` | output | Real | m/s2 | required | - |
+/// | `z0` | parameter | Real | m | required | - |
+/// | `thrust` | output | Real | N | optional | the trace's actual thrust is NaN |
+/// | `omega` | output | Real | rad/s | optional | NaN (not used by the tuner) |
+/// | `power` | output | Real | W | optional | NaN (not used by the tuner) |
+/// | `energy` | output | Real | J | optional | rotor energy reported as NaN |
+/// | `touchdown_speed` | output | Real | m/s | optional, with `on_ground` | touchdown speed not reported |
+/// | `on_ground` | output | Boolean | | optional, with `touchdown_speed` | touchdown speed not reported |
+/// | `vz0` | parameter | Real | m/s | optional | the plant must start at rest |
+/// | vehicle: `m` kg, `g` m/s2, `Ct`, `Cq`, `rho` kg/m3, `r` m, `omega_max` rad/s, `omega_min` rad/s, `n_rotors` (Integer), `eta`, `tau_motor` s | parameter | Real | | optional, each | taken to be the Rolling Spider's; a run that needs another value is refused |
+///
+/// Each run sets the vehicle parameters the plant has to the scenario's plant vehicle, `z0` to
+/// the start altitude, `vz0` (if present) to 0 and `thrust_cmd` to the hover thrust, then
+/// initialises. The robust scenario sets change `m`, `omega_max` and `tau_motor`, and
+/// `--tau-motor` changes `tau_motor`: with a plant that lacks one of those they are refused
+/// before any run ([`FmuSet::check_scenario`]).
+const PLANT_THRUST_CMD: Spec = spec("thrust_cmd", "input", REAL, Some("N"));
+/// The start altitude (see [`PLANT_THRUST_CMD`] for the contract).
+const PLANT_Z0: Spec = spec("z0", "parameter", REAL, Some("m"));
+/// The start velocity (optional).
+const PLANT_VZ0: Spec = spec("vz0", "parameter", REAL, Some("m/s"));
+/// The real outputs in the order of `PlantOutput`'s fields: the first [`REQUIRED_OUTPUTS`] are
+/// required, the others optional ([`WITHOUT_OUTPUT`]).
+const PLANT_OUTPUTS: [Spec; 8] = [
     spec("z", "output", REAL, Some("m")),
     spec("vz", "output", REAL, Some("m/s")),
     spec("az", "output", REAL, Some("m/s2")),
@@ -308,27 +414,115 @@ const PLANT_SPECS: [Spec; 14] = [
     spec("power", "output", REAL, Some("W")),
     spec("energy", "output", REAL, Some("J")),
     spec("touchdown_speed", "output", REAL, Some("m/s")),
-    spec("on_ground", "output", BOOL, None),
-    spec("z0", "parameter", REAL, Some("m")),
-    spec("vz0", "parameter", REAL, Some("m/s")),
-    spec("T_max", "calculatedParameter", REAL, Some("N")),
-    spec("n_rotors", "parameter", INT, None),
 ];
+/// `z`, `vz`, `az`.
+const REQUIRED_OUTPUTS: usize = 3;
+/// What the tuner does without each optional output of [`PLANT_OUTPUTS`].
+const WITHOUT_OUTPUT: [&str; 5] = [
+    "the trace's actual thrust is NaN",
+    "omega is NaN (the tuner does not use it)",
+    "power is NaN (the tuner does not use it)",
+    "the rotor energy is reported as NaN",
+    "the touchdown speed is not reported",
+];
+/// Index of `touchdown_speed` in [`PLANT_OUTPUTS`] (read only together with `on_ground`).
+const TOUCHDOWN: usize = 7;
+/// Resting on the ground (optional, read only together with `touchdown_speed`).
+const PLANT_ON_GROUND: Spec = spec("on_ground", "output", BOOL, None);
+
+/// The contract's variables as one plant has them.
+#[derive(Debug, Clone, Copy)]
+struct PlantVars {
+    thrust_cmd: Var,
+    z0: Var,
+    vz0: Option<Var>,
+    /// Value references of the real outputs the plant has, in the order of [`PLANT_OUTPUTS`]
+    /// (`z`, `vz`, `az` first): one get call per step; the first `n_reals` are used.
+    reals: [u32; 8],
+    /// The [`PLANT_OUTPUTS`] index of each entry of `reals`.
+    slots: [usize; 8],
+    n_reals: usize,
+    /// With `touchdown_speed` in `reals`; None if either is missing.
+    on_ground: Option<Var>,
+    vehicle: VehicleVars,
+}
 
 impl PlantVars {
-    fn map(desc: &Description, fmu: &str) -> Result<Self> {
-        let v: Vec<Var> = PLANT_SPECS
+    /// The contract's variables in a plant's description: the required ones must be there,
+    /// every one present must have the contract's causality, type and (when declared) unit.
+    /// Also returns notes for the user on what the plant lacks and what follows.
+    fn map(desc: &Description, fmu: &str) -> Result<(Self, Vec<String>)> {
+        let mut unitless = Vec::new();
+        let mut get = |s: &Spec| find(desc, fmu, s, Units::IfDeclared, &mut unitless);
+        let thrust_cmd = get(&PLANT_THRUST_CMD)?.ok_or_else(|| missing(fmu, PLANT_THRUST_CMD.name))?;
+        let mut outputs = [None; 8];
+        for (out, s) in outputs.iter_mut().zip(&PLANT_OUTPUTS) {
+            *out = get(s)?;
+        }
+        if let Some(s) = PLANT_OUTPUTS[..REQUIRED_OUTPUTS]
             .iter()
-            .map(|s| lookup(desc, fmu, s))
-            .collect::<Result<_>>()?;
-        Ok(PlantVars {
-            thrust_cmd: v[0],
-            reals: [v[1].vr, v[2].vr, v[3].vr, v[4].vr, v[5].vr, v[6].vr, v[7].vr, v[8].vr],
-            on_ground: v[9],
-            z0: v[10],
-            vz0: v[11],
-            vehicle: VehicleVars::map(desc, fmu)?,
-        })
+            .zip(&outputs)
+            .find_map(|(s, o)| o.is_none().then_some(s))
+        {
+            return Err(missing(fmu, s.name));
+        }
+        let z0 = get(&PLANT_Z0)?.ok_or_else(|| missing(fmu, PLANT_Z0.name))?;
+        let vz0 = get(&PLANT_VZ0)?;
+        let mut on_ground = get(&PLANT_ON_GROUND)?;
+        let vehicle = VehicleVars::map(&mut get)?;
+        let mut notes = Vec::new();
+        if on_ground.is_some() != outputs[TOUCHDOWN].is_some() {
+            notes.push(
+                "'on_ground' and 'touchdown_speed' are read only together: the touchdown speed is not \
+                 reported"
+                    .to_string(),
+            );
+            on_ground = None;
+            outputs[TOUCHDOWN] = None;
+        }
+        let mut pv = PlantVars {
+            thrust_cmd,
+            z0,
+            vz0,
+            reals: [0; 8],
+            slots: [0; 8],
+            n_reals: 0,
+            on_ground,
+            vehicle,
+        };
+        for (i, out) in outputs.iter().enumerate() {
+            if let Some(v) = out {
+                pv.reals[pv.n_reals] = v.vr;
+                pv.slots[pv.n_reals] = i;
+                pv.n_reals += 1;
+            }
+        }
+        if !unitless.is_empty() {
+            notes.push(format!(
+                "no unit declared on {}: taken to be the plant contract's (README, \"Bring your own plant\")",
+                unitless.join(", ")
+            ));
+        }
+        for ((s, out), without) in PLANT_OUTPUTS[REQUIRED_OUTPUTS..]
+            .iter()
+            .zip(&outputs[REQUIRED_OUTPUTS..])
+            .zip(WITHOUT_OUTPUT)
+        {
+            if out.is_none() {
+                notes.push(format!("no output '{}': {without}", s.name));
+            }
+        }
+        if vz0.is_none() {
+            notes.push("no parameter 'vz0': the plant must start at rest".into());
+        }
+        let absent = pv.vehicle.absent();
+        if !absent.is_empty() {
+            notes.push(format!(
+                "no parameter {}: taken to be the Rolling Spider's; a run that needs another value is refused",
+                absent.join(", ")
+            ));
+        }
+        Ok((pv, notes))
     }
 }
 
@@ -378,7 +572,7 @@ impl ReferenceVars {
             reals: [v[6].vr, v[7].vr, v[8].vr, v[9].vr],
             landed: v[10],
             duration: v[11],
-            vehicle: VehicleVars::map(desc, fmu)?,
+            vehicle: VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?,
         })
     }
 }
@@ -558,9 +752,20 @@ impl Model {
                     .map(|x| Inner::V3(Box::new(x)))
             }
         };
-        let inner = r.map_err(|e| Error::Fmu {
-            fmu: label.clone(),
-            message: format!("instantiate: {e}"),
+        let inner = r.map_err(|e| {
+            let e = e.to_string();
+            // pythonfmu's binaries leave the Python C API to the host process.
+            let hint = if e.contains("undefined symbol: _Py") || e.contains("undefined symbol: Py") {
+                " (the FMU runs Python, as pythonfmu's do, and needs libpython loaded into this \
+                 process: run with LD_PRELOAD=<the libpythonX.Y.so.1.0 of its Python>; README, \
+                 \"Bring your own plant\")"
+            } else {
+                ""
+            };
+            Error::Fmu {
+                fmu: label.clone(),
+                message: format!("instantiate: {e}{hint}"),
+            }
         })?;
         Ok(Instance { inner, label })
     }
@@ -575,6 +780,8 @@ struct SetInner {
     reference_vars: ReferenceVars,
     sensing_vars: SensingVars,
     controller_vars: ControllerVars,
+    /// What the plant lacks of the contract and what follows ([`PlantVars::map`]).
+    plant_notes: Vec<String>,
     instantiations: AtomicU64,
 }
 
@@ -619,23 +826,57 @@ impl FmuPaths {
     }
 }
 
+/// One of the four archives of an [`FmuSet`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// The plant ([`FmuPaths::plant`]).
+    Plant,
+    /// The LandingReference.
+    Reference,
+    /// The AltitudeSensing chain.
+    Sensing,
+    /// The AltitudeController.
+    Controller,
+}
+
+/// Why [`FmuSet::load`] refused a set: the error, and the archive it is about.
+#[derive(Debug, thiserror::Error)]
+#[error("{error}")]
+pub struct LoadError {
+    /// The archive.
+    pub part: Part,
+    /// What is wrong with it (the message names the file, and the variable if one is wrong).
+    pub error: Error,
+}
+
+impl From<LoadError> for Error {
+    fn from(e: LoadError) -> Self {
+        e.error
+    }
+}
+
 impl FmuSet {
-    /// Imports the four archives and checks their variables.
-    pub fn load(paths: &FmuPaths) -> Result<Self> {
-        let FmuPaths {
-            plant,
-            reference,
-            sensing,
-            controller,
-        } = paths;
-        let p = Model::load(plant)?;
-        let plant_vars = PlantVars::map(&p.desc, &p.label())?;
-        let r = Model::load(reference)?;
-        let reference_vars = ReferenceVars::map(&r.desc, &r.label())?;
-        let s = Model::load(sensing)?;
-        let sensing_vars = SensingVars::map(&s.desc, &s.label())?;
-        let c = Model::load(controller)?;
-        let controller_vars = ControllerVars::map(&c.desc, &c.label())?;
+    /// Imports the four archives, checks their variables (the plant against the plant contract,
+    /// README "Bring your own plant") and instantiates each once, so that a missing or broken binary is
+    /// refused here rather than by every run. The FMI versions may differ.
+    pub fn load(paths: &FmuPaths) -> std::result::Result<Self, LoadError> {
+        let on = |part| move |error| LoadError { part, error };
+        let p = Model::load(&paths.plant).map_err(on(Part::Plant))?;
+        let (plant_vars, plant_notes) = PlantVars::map(&p.desc, &p.label()).map_err(on(Part::Plant))?;
+        let r = Model::load(&paths.reference).map_err(on(Part::Reference))?;
+        let reference_vars = ReferenceVars::map(&r.desc, &r.label()).map_err(on(Part::Reference))?;
+        let s = Model::load(&paths.sensing).map_err(on(Part::Sensing))?;
+        let sensing_vars = SensingVars::map(&s.desc, &s.label()).map_err(on(Part::Sensing))?;
+        let c = Model::load(&paths.controller).map_err(on(Part::Controller))?;
+        let controller_vars = ControllerVars::map(&c.desc, &c.label()).map_err(on(Part::Controller))?;
+        for (part, model) in [
+            (Part::Plant, &p),
+            (Part::Reference, &r),
+            (Part::Sensing, &s),
+            (Part::Controller, &c),
+        ] {
+            model.instantiate("probe").map_err(on(part))?;
+        }
         Ok(FmuSet(Arc::new(SetInner {
             plant: p,
             reference: r,
@@ -645,13 +886,31 @@ impl FmuSet {
             reference_vars,
             sensing_vars,
             controller_vars,
+            plant_notes,
             instantiations: AtomicU64::new(0),
         })))
     }
 
     /// The four FMUs of a bundle folder ([`FmuPaths::in_dir`]).
-    pub fn from_dir(dir: &Path) -> Result<Self> {
+    pub fn from_dir(dir: &Path) -> std::result::Result<Self, LoadError> {
         Self::load(&FmuPaths::in_dir(dir))
+    }
+
+    /// What the plant lacks of the plant contract and what the tuner does without it, one
+    /// sentence each (empty for QuadrotorPlant).
+    pub fn plant_notes(&self) -> &[String] {
+        &self.0.plant_notes
+    }
+
+    /// Refuses a scenario that this set's plant cannot be set up for: one whose plant vehicle
+    /// differs from the Rolling Spider in a parameter the plant does not have (the error names
+    /// it). Runs on the set check this too; [`crate::objective::Evaluator`] checks every run up
+    /// front.
+    pub fn check_scenario(&self, s: &Scenario) -> Result<()> {
+        self.0
+            .plant_vars
+            .vehicle
+            .check(&self.0.plant.label(), &s.plant_vehicle())
     }
 
     /// The FMUs, for the records.
@@ -930,26 +1189,37 @@ impl FmuBackend {
         })
     }
 
+    /// Sets the vehicle parameters `inst` has ([`VehicleVars::check`] says whether the others
+    /// may be left alone).
     fn set_vehicle(inst: &mut Instance, vv: &VehicleVars, v: &landing::Vehicle) -> Result<()> {
-        inst.set_real(vv.m, v.mass)?;
-        inst.set_real(vv.g, v.g)?;
-        inst.set_real(vv.ct, v.ct)?;
-        inst.set_real(vv.cq, v.cq)?;
-        inst.set_real(vv.rho, v.rho)?;
-        inst.set_real(vv.r, v.r)?;
-        inst.set_real(vv.omega_max, v.omega_max)?;
-        inst.set_real(vv.omega_min, v.omega_min)?;
-        let n = i32::try_from(v.n_rotors)
-            .map_err(|_| Error::invalid("n_rotors", v.n_rotors, "must fit in a 32-bit integer"))?;
-        inst.set_int(vv.n_rotors, n)?;
-        inst.set_real(vv.eta, v.eta)?;
-        inst.set_real(vv.tau_motor, v.tau_motor)
+        for (var, value) in vv.0.iter().zip(vehicle_values(v)) {
+            let Some(var) = *var else { continue };
+            match value {
+                Value::Real(x) => inst.set_real(var, x)?,
+                Value::Int(n) => {
+                    let n =
+                        i32::try_from(n).map_err(|_| Error::invalid(var.name, n, "must fit in a 32-bit integer"))?;
+                    inst.set_int(var, n)?
+                }
+            }
+        }
+        Ok(())
     }
 
+    /// The plant's outputs in one get call (and one for `on_ground`); the optional ones it
+    /// lacks are NaN (`on_ground`: false).
     fn read_plant(&mut self) -> Result<PlantOutput> {
-        let mut x = [0.0; 8];
-        self.plant.get_reals(&self.pv.reals, &mut x)?;
-        let on_ground = self.plant.get_bool(self.pv.on_ground)?;
+        let n = self.pv.n_reals;
+        let mut got = [0.0; 8];
+        self.plant.get_reals(&self.pv.reals[..n], &mut got[..n])?;
+        let mut x = [f64::NAN; 8];
+        for (&slot, &v) in self.pv.slots[..n].iter().zip(&got) {
+            x[slot] = v;
+        }
+        let on_ground = match self.pv.on_ground {
+            Some(v) => self.plant.get_bool(v)?,
+            None => false,
+        };
         Ok(PlantOutput {
             z: x[0],
             vz: x[1],
@@ -1005,9 +1275,13 @@ impl Backend for FmuBackend {
         }
         self.used = true;
         let (pv, rv) = (self.pv, self.rv);
-        Self::set_vehicle(&mut self.plant, &pv.vehicle, &s.plant_vehicle())?;
+        let plant_vehicle = s.plant_vehicle();
+        pv.vehicle.check(&self.plant.label, &plant_vehicle)?;
+        Self::set_vehicle(&mut self.plant, &pv.vehicle, &plant_vehicle)?;
         self.plant.set_real(pv.z0, s.h_start)?;
-        self.plant.set_real(pv.vz0, 0.0)?;
+        if let Some(vz0) = pv.vz0 {
+            self.plant.set_real(vz0, 0.0)?;
+        }
         self.plant.set_real(pv.thrust_cmd, s.vehicle.hover_thrust())?;
         Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.reference_vehicle())?;
         self.reference.set_int(rv.profile, profile_enum(s.profile))?;
@@ -1188,6 +1462,103 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no unit"), "{e}");
+    }
+
+    /// A plant description with `vars` (name, causality, XML type element).
+    fn plant_xml(vars: &[(&str, &str, &str)]) -> String {
+        let body: String = vars
+            .iter()
+            .enumerate()
+            .map(|(i, (name, causality, ty))| {
+                format!(
+                    r#"<ScalarVariable name="{name}" valueReference="{i}" causality="{causality}">{ty}</ScalarVariable>"#
+                )
+            })
+            .collect();
+        format!(
+            r#"<fmiModelDescription fmiVersion="2.0" modelName="Own" guid="g"><ModelVariables>{body}</ModelVariables></fmiModelDescription>"#
+        )
+    }
+
+    /// The contract's required variables; `z` without a unit (as pythonfmu writes them).
+    const MINIMAL: [(&str, &str, &str); 5] = [
+        ("thrust_cmd", "input", r#"<Real unit="N"/>"#),
+        ("z", "output", "<Real/>"),
+        ("vz", "output", r#"<Real unit="m/s"/>"#),
+        ("az", "output", r#"<Real unit="m/s2"/>"#),
+        ("z0", "parameter", r#"<Real unit="m"/>"#),
+    ];
+
+    #[test]
+    fn plant_contract_needs_only_the_required_variables() {
+        let mut vars = MINIMAL.to_vec();
+        vars.push(("energy", "output", r#"<Real unit="J"/>"#));
+        vars.push(("m", "parameter", r#"<Real unit="kg"/>"#));
+        vars.push(("on_ground", "output", "<Boolean/>"));
+        let d = parse_description(&plant_xml(&vars)).expect("parses");
+        let (pv, notes) = PlantVars::map(&d, "Own").expect("meets the contract");
+        // z, vz, az and energy in one call, energy into PlantOutput's energy slot.
+        assert_eq!(&pv.reals[..pv.n_reals], &[1, 2, 3, 5]);
+        assert_eq!(&pv.slots[..pv.n_reals], &[0, 1, 2, 6]);
+        assert_eq!((pv.vz0, pv.on_ground), (None, None), "on_ground alone is not read");
+        assert_eq!(pv.vehicle.absent().len(), 10);
+        let all = notes.join("\n");
+        for words in [
+            "no unit declared on z:",
+            "no output 'thrust'",
+            "only together",
+            "no parameter 'vz0'",
+            "no parameter g, Ct",
+        ] {
+            assert!(all.contains(words), "{words:?} not in:\n{all}");
+        }
+        assert!(!all.contains("'energy'"), "{all}");
+    }
+
+    #[test]
+    fn plant_contract_refusals_name_the_variable() {
+        for (i, (name, _, _)) in MINIMAL.iter().enumerate() {
+            let mut vars = MINIMAL.to_vec();
+            vars.remove(i);
+            let d = parse_description(&plant_xml(&vars)).expect("parses");
+            let e = PlantVars::map(&d, "Own").unwrap_err().to_string();
+            assert!(e.contains(&format!("'{name}'")) && e.contains("missing"), "{e}");
+        }
+        // Optional variables are checked when present: unit, causality, type.
+        for (var, words) in [
+            (("energy", "output", r#"<Real unit="kWh"/>"#), "unit is 'kWh'"),
+            (("vz0", "input", r#"<Real unit="m/s"/>"#), "causality"),
+            (("n_rotors", "parameter", "<Real/>"), "type"),
+        ] {
+            let mut vars = MINIMAL.to_vec();
+            vars.push(var);
+            let d = parse_description(&plant_xml(&vars)).expect("parses");
+            let e = PlantVars::map(&d, "Own").unwrap_err().to_string();
+            assert!(e.contains(&format!("'{}'", var.0)) && e.contains(words), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_run_needing_a_parameter_the_plant_lacks_is_refused() {
+        let mut vars = MINIMAL.to_vec();
+        vars.push(("m", "parameter", r#"<Real unit="kg"/>"#));
+        let d = parse_description(&plant_xml(&vars)).expect("parses");
+        let (pv, _) = PlantVars::map(&d, "Own").expect("meets the contract");
+        let nominal = landing::Vehicle::rolling_spider();
+        pv.vehicle
+            .check("Own", &nominal)
+            .expect("the nominal vehicle needs nothing");
+        let heavier = landing::Vehicle { mass: 0.075, ..nominal };
+        pv.vehicle.check("Own", &heavier).expect("m is a parameter");
+        let lagging = landing::Vehicle {
+            tau_motor: 0.02,
+            ..nominal
+        };
+        let e = pv.vehicle.check("Own", &lagging).unwrap_err().to_string();
+        assert!(
+            e.contains("'tau_motor'") && e.contains("tau_motor = 0.02 s") && e.contains("Rolling Spider's 0 s"),
+            "{e}"
+        );
     }
 
     #[test]

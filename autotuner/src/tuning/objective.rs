@@ -197,7 +197,8 @@ impl Evaluator {
     /// An evaluator over explicit runs (a scenario set's draws), combined by `aggregate`.
     /// `nominal` is the scenario for the records and the reference: every run must fly its
     /// profile (the same nominal vehicle, profile and descent); they may differ in the plant
-    /// and the sensing chain.
+    /// and the sensing chain. On FMUs, every run's plant must be one the plant FMU can be set
+    /// to ([`FmuSet::check_scenario`]).
     pub fn over(nominal: Scenario, runs: Vec<RunSpec>, aggregate: Aggregate, backend: BackendSpec) -> Result<Self> {
         nominal.validate()?;
         aggregate.validate()?;
@@ -210,6 +211,9 @@ impl Evaluator {
         }
         for r in &runs {
             r.scenario.validate()?;
+            if let BackendSpec::Fmu(set) = &backend {
+                set.check_scenario(&r.scenario)?;
+            }
             if !crate::sim::same_reference(&r.scenario, &nominal) {
                 return Err(crate::error::Error::invalid(
                     "runs",
