@@ -9,7 +9,7 @@ use crate::cli::{
 use crate::Failure;
 use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
-use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet};
+use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
 use autotuner::scenario::{InitialInputs, Scenario};
@@ -26,7 +26,8 @@ use std::path::PathBuf;
 /// Maps a library error: bad values are usage errors.
 fn fail(e: Error) -> Failure {
     match e {
-        Error::Invalid { .. } | Error::Landing(_) => Failure::Usage(e.to_string()),
+        // Variable: a run the plant FMU cannot be set up for (`FmuSet::check_scenario`).
+        Error::Invalid { .. } | Error::Landing(_) | Error::Variable { .. } => Failure::Usage(e.to_string()),
         other => Failure::Run(other.to_string()),
     }
 }
@@ -105,30 +106,43 @@ fn default_bundle(quiet: bool) -> Result<PathBuf, Failure> {
     bundle::ensure(&bundle::default_workspace(), quiet).map_err(Failure::Run)
 }
 
-/// The backend from the flags; FMU load problems with a user-given folder are usage errors.
+/// The backend from the flags; FMU load problems with a user-given file or folder are usage
+/// errors naming the flag (`--plant-fmu` for the plant when given, else `--fmu-dir`). Notes on
+/// what a plant lacks of the contract go to stderr unless `quiet`.
 pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
     match a.backend {
-        BackendArg::Native => Ok(BackendSpec::Native),
+        BackendArg::Native => match &a.plant_fmu {
+            Some(p) => Err(Failure::Usage(format!(
+                "--plant-fmu {} needs --backend fmu (the native backend flies landing's plant)",
+                p.display()
+            ))),
+            None => Ok(BackendSpec::Native),
+        },
         BackendArg::Fmu => {
             let (dir, given) = match &a.fmu_dir {
                 Some(d) => (d.clone(), true),
                 None => (default_bundle(quiet)?.join(version_dir(a.fmi_version)), false),
             };
-            // Importing does not load the binaries: instantiate once here (the pair stays in this
-            // thread's pool) so a missing or broken binary is refused up front, instead of every
-            // run failing and `tune`/`evaluate` reporting failed-run costs with exit 0.
-            let set = FmuSet::from_dir(&dir).and_then(|set| {
-                autotuner::fmu::with_thread_backend(&set, |_| Ok(()))?;
-                Ok(set)
-            });
-            let set = set.map_err(|e| {
-                let m = format!("--fmu-dir {}: {e}", dir.display());
-                if given {
-                    Failure::Usage(m)
-                } else {
-                    Failure::Run(m)
+            let mut paths = FmuPaths::in_dir(&dir);
+            if let Some(p) = &a.plant_fmu {
+                paths.plant = p.clone();
+            }
+            let set = FmuSet::load(&paths).map_err(|e| match (&a.plant_fmu, e.part) {
+                (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
+                _ => {
+                    let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
+                    if given {
+                        Failure::Usage(m)
+                    } else {
+                        Failure::Run(m)
+                    }
                 }
             })?;
+            if !quiet {
+                for note in set.plant_notes() {
+                    eprintln!("note: plant {}: {note}", paths.plant.display());
+                }
+            }
             Ok(BackendSpec::Fmu(set))
         }
     }
@@ -329,6 +343,16 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
     let backend = backend(&a.backend, a.quiet)?;
+    // The SSP packages of --out need FMI 2.0 archives: refuse before tuning, not after.
+    let packages_from = match &a.out {
+        Some(_) => {
+            let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
+            let fmus = ssp_fmus(fmu_dir, plant_fmu, a.quiet)?;
+            ssp::packable(&fmus).map_err(|e| fmus_failure(fmu_dir, plant_fmu, e))?;
+            Some(fmus)
+        }
+        None => None,
+    };
     let n_kinds = kinds.len();
     let watched = |what: &'static str| {
         move |i: usize, ev: &Evaluator, search: &dyn Fn() -> autotuner::error::Result<TuneResult>| {
@@ -384,12 +408,12 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             eprintln!("note: {}: {note}", r.profile);
         }
     }
-    if let Some(dir) = &a.out {
-        let fmus = ssp_fmus(&a.backend.fmu_dir, a.quiet)?;
+    if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
+        let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
         let mut packages = Vec::new();
         for r in &table.profiles {
             let s = scenario(r.profile, &a.scenario)?;
-            let bytes = ssp::archive(&s, &r.gains, &fmus).map_err(|e| fmus_failure(&a.backend.fmu_dir, e))?;
+            let bytes = ssp::archive(&s, &r.gains, fmus).map_err(|e| fmus_failure(fmu_dir, plant_fmu, e))?;
             packages.push((format!("{}.ssp", r.profile), bytes));
         }
         let written = export::write_all(dir, &table, packages).map_err(fail)?;
@@ -569,19 +593,29 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The FMI 2.0 archives an SSP package carries: `--fmu-dir` or the bundle's `2.0/`.
-fn ssp_fmus(fmu_dir: &Option<PathBuf>, quiet: bool) -> Result<FmuPaths, Failure> {
-    Ok(FmuPaths::in_dir(&match fmu_dir {
+/// The FMI 2.0 archives an SSP package carries: `--fmu-dir` or the bundle's `2.0/`, the plant
+/// from `--plant-fmu` when given.
+fn ssp_fmus(fmu_dir: &Option<PathBuf>, plant_fmu: &Option<PathBuf>, quiet: bool) -> Result<FmuPaths, Failure> {
+    let mut paths = FmuPaths::in_dir(&match fmu_dir {
         Some(d) => d.clone(),
         None => default_bundle(quiet)?.join("2.0"),
-    }))
+    });
+    if let Some(p) = plant_fmu {
+        paths.plant = p.clone();
+    }
+    Ok(paths)
 }
 
-/// A packaging error: a usage error when the archives came from `--fmu-dir`.
-fn fmus_failure(fmu_dir: &Option<PathBuf>, e: Error) -> Failure {
-    match (fmu_dir, &e) {
-        (Some(d), Error::Fmu { .. } | Error::Variable { .. } | Error::Io { .. }) => {
-            Failure::Usage(format!("--fmu-dir {}: {e}", d.display()))
+/// A packaging error: a usage error when the archives came from `--fmu-dir` or `--plant-fmu`.
+fn fmus_failure(fmu_dir: &Option<PathBuf>, plant_fmu: &Option<PathBuf>, e: Error) -> Failure {
+    let user_given = fmu_dir.is_some() || plant_fmu.is_some();
+    match &e {
+        Error::Fmu { .. } | Error::Variable { .. } | Error::Io { .. } if user_given => {
+            let flags: Vec<String> = [("--fmu-dir", fmu_dir), ("--plant-fmu", plant_fmu)]
+                .iter()
+                .filter_map(|(f, p)| p.as_ref().map(|p| format!("{f} {}", p.display())))
+                .collect();
+            Failure::Usage(format!("{}: {e}", flags.join(", ")))
         }
         _ => fail(e),
     }
@@ -595,10 +629,10 @@ pub fn ssp(a: SspArgs) -> Result<(), Failure> {
         None => tune::paper_gains(a.profile)
             .ok_or_else(|| Failure::Usage(format!("{} has no Table 2 gains: give --kp and --kd", a.profile)))?,
     };
-    let fmus = ssp_fmus(&a.fmu_dir, false)?;
+    let fmus = ssp_fmus(&a.fmu_dir, &a.plant_fmu, false)?;
     let bytes = ssp::archive(&s, &gains, &fmus).map_err(|e| match e {
         Error::Invalid { .. } => Failure::Usage(e.to_string()),
-        e => fmus_failure(&a.fmu_dir, e),
+        e => fmus_failure(&a.fmu_dir, &a.plant_fmu, e),
     })?;
     export::write_atomic(&[(a.out.clone(), bytes)]).map_err(fail)?;
     eprintln!("wrote {}", a.out.display());
@@ -695,14 +729,14 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     }
     let fmu = Evaluator::new(
         s.clone(),
-        BackendSpec::Fmu(FmuSet::from_dir(&root.join("2.0")).map_err(fail)?),
+        BackendSpec::Fmu(FmuSet::from_dir(&root.join("2.0")).map_err(|e| fail(e.into()))?),
     )
     .map_err(fail)?;
     let steps = (a.seconds * 2e6) as usize;
     let native_ns = bench::bench_plant_steps(&mut NativeBackend::new(), &s, steps).map_err(fail)?;
     let mut plant_ns = vec![("native".to_string(), native_ns)];
     for v in ["2.0", "3.0"] {
-        let set = FmuSet::from_dir(&root.join(v)).map_err(fail)?;
+        let set = FmuSet::from_dir(&root.join(v)).map_err(|e| fail(e.into()))?;
         let mut b = FmuBackend::new(&set).map_err(fail)?;
         plant_ns.push((
             format!("fmu {v}"),

@@ -88,9 +88,14 @@ pub struct BackendArgs {
     pub fmi_version: FmiVersionArg,
     /// Folder with QuadrotorPlant.fmu, LandingReference.fmu, AltitudeSensing.fmu and
     /// AltitudeController.fmu (default: the bundle in target/fmu/<version>, built first if
-    /// needed).
+    /// needed; its plant is not read with --plant-fmu).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
+    /// A plant FMU (FMI 2.0 or 3.0) to tune instead of the bundle's QuadrotorPlant: input
+    /// thrust_cmd [N], outputs z [m], vz [m/s], az [m/s2], parameter z0 [m], the rest optional
+    /// (README, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
+    #[arg(long, value_name = "FILE")]
+    pub plant_fmu: Option<std::path::PathBuf>,
 }
 
 /// The experiment (Section 9): hover at h_start, descend along the profile from t_start.
@@ -456,6 +461,10 @@ pub struct SspArgs {
     /// built first if needed).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
+    /// An FMI 2.0 plant FMU to package instead of the folder's QuadrotorPlant (README, "Bring
+    /// your own plant").
+    #[arg(long, value_name = "FILE")]
+    pub plant_fmu: Option<std::path::PathBuf>,
     /// The package to write (e.g. minimum_energy.ssp).
     #[arg(long)]
     pub out: std::path::PathBuf,

@@ -16,7 +16,7 @@
 //! 0; `autotuner simulate --initial-inputs zero` reproduces that run.
 
 use crate::error::{Error, Result};
-use crate::fmu::{FmuPaths, FmuSet};
+use crate::fmu::{FmuPaths, FmuSet, Part};
 use crate::scenario::{Scenario, SensingMode};
 use crate::starts::{starts, Assignment, Start};
 use landing::control::Gains;
@@ -161,9 +161,14 @@ fn parameter_set(out: &mut String, set_name: &str, values: &[Assignment]) {
 }
 
 /// `SystemStructure.ssd` for `s` with `gains` (the scenario's first noise seed), the profile
-/// lasting `duration` [s]. Errors for a loop SSP connections cannot express (the ideal loop's
-/// `measurement_delay` > 0).
-pub fn system_structure(s: &Scenario, gains: &Gains, duration: f64) -> Result<String> {
+/// lasting `duration` [s], with the plant's start values of the variables `plant_has` names.
+/// Errors for a loop SSP connections cannot express (the ideal loop's `measurement_delay` > 0).
+pub fn system_structure(
+    s: &Scenario,
+    gains: &Gains,
+    duration: f64,
+    plant_has: impl Fn(&str) -> bool,
+) -> Result<String> {
     s.validate()?;
     gains.validate()?;
     if s.sensing == SensingMode::Ideal && s.measurement_delay > 0 {
@@ -174,7 +179,8 @@ pub fn system_structure(s: &Scenario, gains: &Gains, duration: f64) -> Result<St
              AltitudeSensing FMU's `delay`)",
         ));
     }
-    let st = starts(s, gains, s.sensor.seed)?;
+    let mut st = starts(s, gains, s.sensor.seed)?;
+    st.plant.retain(|(name, _)| plant_has(name));
     let mut parts: Vec<(&Component, &[Assignment])> = vec![
         (&REFERENCE, &st.reference),
         (&CONTROLLER, &st.controller),
@@ -258,9 +264,8 @@ pub fn system_structure(s: &Scenario, gains: &Gains, duration: f64) -> Result<St
     Ok(out)
 }
 
-/// The `.ssp` archive for `s` with `gains`: the SSD and the FMI 2.0 FMUs of `fmus` (checked
-/// against the variable contract first), as bytes.
-pub fn archive(s: &Scenario, gains: &Gains, fmus: &FmuPaths) -> Result<Vec<u8>> {
+/// The FMUs of `fmus`, loaded and checked, if an SSP 1.0 package can carry them (FMI 2.0).
+pub fn packable(fmus: &FmuPaths) -> Result<FmuSet> {
     let set = FmuSet::load(fmus)?;
     if let Some(i) = set.info().iter().find(|i| !i.fmi_version.starts_with("2.")) {
         return Err(Error::Fmu {
@@ -268,8 +273,18 @@ pub fn archive(s: &Scenario, gains: &Gains, fmus: &FmuPaths) -> Result<Vec<u8>> 
             message: format!("is FMI {}: an SSP 1.0 package carries FMI 2.0 FMUs", i.fmi_version),
         });
     }
+    Ok(set)
+}
+
+/// The `.ssp` archive for `s` with `gains`: the SSD and the FMI 2.0 FMUs of `fmus` (checked
+/// against the variable contract first), as bytes. A plant that is not ours gets the start
+/// values of the variables it declares (the scenario must not need the others: see
+/// [`FmuSet::check_scenario`]).
+pub fn archive(s: &Scenario, gains: &Gains, fmus: &FmuPaths) -> Result<Vec<u8>> {
+    let set = packable(fmus)?;
+    set.check_scenario(s)?;
     let duration = s.build_profile()?.duration();
-    let ssd = system_structure(s, gains, duration)?;
+    let ssd = system_structure(s, gains, duration, |name| set.declares(Part::Plant, name))?;
     let mut files: Vec<(String, Vec<u8>)> = vec![("SystemStructure.ssd".into(), ssd.into_bytes())];
     let mut components = vec![
         (crate::fmu::REFERENCE_FILE, &fmus.reference),
@@ -315,7 +330,7 @@ mod tests {
     fn parsed(s: &Scenario) -> (String, f64) {
         let duration = s.build_profile().expect("profile").duration();
         (
-            system_structure(s, &Gains::pd(0.853, 0.374), duration).expect("ssd"),
+            system_structure(s, &Gains::pd(0.853, 0.374), duration, |_| true).expect("ssd"),
             duration,
         )
     }
