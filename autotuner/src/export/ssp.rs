@@ -438,7 +438,7 @@ mod tests {
             measurement_delay: 2,
             ..Scenario::ideal(ProfileKind::MinimumEnergy)
         };
-        let e = system_structure(&s, &Gains::pd(1.0, 0.5), 2.0)
+        let e = system_structure(&s, &Gains::pd(1.0, 0.5), 2.0, |_| true)
             .expect_err("refused")
             .to_string();
         assert!(e.contains("measurement_delay"), "{e}");
