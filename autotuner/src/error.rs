@@ -54,6 +54,9 @@ pub enum Error {
     /// The optimiser itself failed (not the objective: failed runs are a finite cost).
     #[error("optimiser: {0}")]
     Solver(String),
+    /// A plot could not be drawn or encoded.
+    #[error("plot: {0}")]
+    Plot(String),
 }
 
 /// Result with [`Error`].

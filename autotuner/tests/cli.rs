@@ -1,6 +1,7 @@
 //! The `autotuner` binary end to end: exit codes (0 success, 1 failure, 2 bad usage, clap's
 //! errors included), error messages that name the argument or file and the allowed range, hostile
-//! FMU archives, determinism and the files `tune --out` and `simulate` write.
+//! FMU archives, determinism and the files `tune --out` and `simulate` write (the plots opened:
+//! each PNG decoded, each SVG parsed).
 //!
 //! The FMU cases need the bundle: set `AUTOTUNER_FMU_DIR` to the directory holding `2.0/` and
 //! `3.0/` (`target/fmu` after `autotuner bundle`). Without it they print why and pass; with it set
@@ -94,6 +95,38 @@ fn assert_fails(r: &Run, code: i32, arg: &str, also: &[&str]) {
 fn assert_ok(r: &Run) {
     assert_eq!(r.code, 0, "exit code {}; stderr:\n{}", r.code, r.stderr);
 }
+
+/// Opens the PNG at `path`: it decodes, is `size` [px] and not blank (many colours, more than
+/// 2 % of its pixels off the white background).
+#[track_caller]
+fn assert_png(path: &Path, size: (u32, u32)) {
+    let bytes = fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size().expect("size")];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    assert_eq!((info.width, info.height), size, "{}", path.display());
+    let pixels: Vec<&[u8]> = buf[..info.buffer_size()].chunks(info.color_type.samples()).collect();
+    let colours: std::collections::HashSet<&[u8]> = pixels.iter().copied().collect();
+    let inked = pixels.iter().filter(|p| p.iter().any(|&c| c != 255)).count();
+    assert!(colours.len() > 20, "{}: {} colours", path.display(), colours.len());
+    assert!(inked * 50 > pixels.len(), "{}: {inked} pixels drawn on", path.display());
+}
+
+/// Parses the SVG at `path` as XML: an `<svg>` document with text.
+#[track_caller]
+fn assert_svg(path: &Path) -> String {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(doc.root_element().tag_name().name(), "svg", "{}", path.display());
+    assert!(doc.descendants().any(|n| n.has_tag_name("text")), "{}", path.display());
+    text
+}
+
+/// The size of `tune --out`'s Figure 13 and cost map PNGs [px].
+const FIGURE13_PX: (u32, u32) = (1000, 1080);
+const COST_MAP_PX: (u32, u32) = (1000, 760);
 
 // ---------------------------------------------------------------------------------------------
 // 1. Bad flags: all exit 2 (bad usage). Values clap can parse are checked by the library
@@ -717,11 +750,15 @@ fn tune_out_writes_every_table_matching_the_json() {
         "minimum_time",
         "--starts",
         "2",
+        "--heatmap-grid",
+        "6",
         "--json",
         "--out",
         utf8(&dir),
     ]);
     assert_ok(&r);
+    // Piped stderr: no progress bar.
+    assert!(!r.stderr.contains("starts,"), "{}", r.stderr);
     for f in [
         "gains.json",
         "gains.csv",
@@ -746,7 +783,71 @@ fn tune_out_writes_every_table_matching_the_json() {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 8, "{names:?}");
+    assert_eq!(names.len(), 12, "{names:?}");
+    // The plots: Figure 13 (tuned vs Table 2) and the cost map over the box.
+    assert_png(&dir.join("minimum_time_figure13.png"), FIGURE13_PX);
+    assert_png(&dir.join("minimum_time_cost_map.png"), COST_MAP_PX);
+    let figure = assert_svg(&dir.join("minimum_time_figure13.svg"));
+    assert!(figure.contains("Table 2 (Kp 3.695 N/m, Kd 0.645 N s/m)"), "{figure}");
+    let map = assert_svg(&dir.join("minimum_time_cost_map.svg"));
+    assert!(map.contains("6 x 6") && map.contains("tuned: Kp"), "{map}");
+}
+
+#[test]
+fn tune_plots_are_the_same_on_one_or_two_threads_and_the_grid_is_checked() {
+    let root = scratch();
+    let plots = |threads: &str, grid: &str| {
+        let dir = root.path().join(format!("t{threads}g{grid}"));
+        let out = Command::new(BIN)
+            .args([
+                "tune",
+                "--backend",
+                "native",
+                "--profile",
+                "energy_optimal",
+                "--starts",
+                "2",
+            ])
+            .args(["--max-iters", "20", "--heatmap-grid", grid, "--quiet", "--out"])
+            .arg(&dir)
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        dir
+    };
+    let (one, two) = (plots("1", "5"), plots("2", "5"));
+    for f in ["energy_optimal_cost_map.svg", "energy_optimal_figure13.svg"] {
+        let a = fs::read(one.join(f)).expect("read");
+        assert_eq!(
+            a,
+            fs::read(two.join(f)).expect("read"),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
+    // energy_optimal has no Table 2 gains: the Simulink defaults stand in, and say so.
+    let figure = assert_svg(&one.join("energy_optimal_figure13.svg"));
+    assert!(
+        figure.contains("vs Simulink defaults") && !figure.contains("Table 2"),
+        "{figure}"
+    );
+    assert_png(&one.join("energy_optimal_cost_map.png"), COST_MAP_PX);
+    // --heatmap-grid 0: Figure 13 only.
+    let none = plots("2", "0");
+    assert!(none.join("energy_optimal_figure13.png").is_file());
+    assert!(!none.join("energy_optimal_cost_map.png").exists());
+    for bad in ["1", "101"] {
+        let r = run(&[
+            "tune",
+            "--backend",
+            "native",
+            "--heatmap-grid",
+            bad,
+            "--out",
+            utf8(root.path()),
+        ]);
+        assert_fails(&r, 2, "--heatmap-grid", &[bad, "0 (no heat map) or in [2, 100]"]);
+    }
 }
 
 #[test]
@@ -765,6 +866,8 @@ fn tune_out_under_a_regular_file_fails_and_writes_nothing() {
         "1",
         "--max-iters",
         "10",
+        "--heatmap-grid",
+        "2",
         "--quiet",
         "--out",
         utf8(&dir),
@@ -796,9 +899,12 @@ fn simulate_writes_csv_and_svg() {
         utf8(&csv),
         "--svg",
         utf8(&svg),
+        "--png",
+        utf8(&root.path().join("run.png")),
     ]);
     assert_ok(&r);
     assert!(r.stdout.is_empty(), "CSV went to stdout too");
+    assert_png(&root.path().join("run.png"), FIGURE13_PX);
     assert!(r.stderr.contains("ISE"), "{}", r.stderr);
     let text = fs::read_to_string(&csv).expect("csv");
     let mut lines = text.lines();
@@ -827,9 +933,8 @@ fn simulate_writes_csv_and_svg() {
         "last t {last}, horizon {horizon}"
     );
     assert_eq!(rows[0][1], 2.0, "z_ref at t = 0");
-    let svg_text = fs::read_to_string(&svg).expect("svg");
-    let doc = roxmltree::Document::parse(&svg_text).expect("SVG parses as XML");
-    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    let svg_text = assert_svg(&svg);
+    assert!(svg_text.contains("altitude the controller saw"), "{svg_text}");
 }
 
 #[test]
@@ -890,8 +995,11 @@ fn pareto_writes_csv_and_svg_together_or_not_at_all() {
         csv.to_str().expect("utf-8"),
         "--svg",
         svg.to_str().expect("utf-8"),
+        "--png",
+        utf8(&root.path().join("front.png")),
     ]);
     assert_ok(&r);
+    assert_png(&root.path().join("front.png"), (900, 560));
     let text = fs::read_to_string(&csv).expect("csv");
     assert!(
         text.starts_with("kind,t_land_s,energy_j,energy_clarabel_j,duality_gap_j\n"),
@@ -899,8 +1007,8 @@ fn pareto_writes_csv_and_svg_together_or_not_at_all() {
     );
     assert_eq!(text.lines().filter(|l| l.starts_with("front,")).count(), 8);
     assert!(text.contains("\nvelocity_penalized_paper,"));
-    let plot = fs::read_to_string(&svg).expect("svg");
-    assert!(plot.starts_with("<svg") && plot.trim_end().ends_with("</svg>") && plot.contains("minimum_energy ("));
+    let plot = assert_svg(&svg);
+    assert!(plot.contains("minimum_energy ("), "{plot}");
     let bad = run(&["pareto", "--t-max", "0.5"]);
     assert_eq!(bad.code, 2, "{}", bad.stderr);
     assert!(bad.stderr.contains("t_max"), "{}", bad.stderr);
@@ -994,12 +1102,20 @@ fn tune_in_px4_space_writes_px4_parameters_in_range() {
         "2",
         "--max-iters",
         "30",
+        "--heatmap-grid",
+        "4",
         "--quiet",
         "--out",
         utf8(&out),
     ]);
     assert_ok(&r);
     assert!(!r.stderr.contains("warning"), "{}", r.stderr);
+    // The cost map is drawn over the box searched: PX4's.
+    let map = assert_svg(&out.join("minimum_energy_cost_map.svg"));
+    assert!(
+        map.contains("MPC_Z_P [1/s]") && map.contains("MPC_Z_VEL_P_ACC"),
+        "{map}"
+    );
     let params = fs::read_to_string(out.join("gains_minimum_energy.params")).expect("params");
     let value = |name: &str| -> f64 {
         params

@@ -15,8 +15,9 @@ use autotuner::robust;
 use autotuner::scenario::{InitialInputs, Scenario};
 use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
-use autotuner::tune::{self, Bounds, Interval, TuneOptions, TuneResult};
+use autotuner::tune::{self, Bounds, Interval, Tick, TuneOptions};
 use autotuner::{bench, bundle, plot, ssp};
+use indicatif::{ProgressBar, ProgressStyle};
 use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains};
 use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
@@ -248,38 +249,37 @@ fn format_table(t: &GainTable) -> String {
     s
 }
 
-/// Runs `search` while a line on stderr shows the closed-loop runs done so far.
-fn watch(
-    label: &str,
+/// Runs `work` with a tick that advances a progress bar of `total` `unit` on stderr, its
+/// message the closed-loop runs `ev` has done; without `show`, runs it with a tick that does
+/// nothing (the result is the same either way).
+fn with_progress<R>(
+    show: bool,
+    label: String,
+    unit: &str,
+    total: u64,
     ev: &Evaluator,
-    search: &dyn Fn() -> autotuner::error::Result<TuneResult>,
-) -> autotuner::error::Result<TuneResult> {
-    let done = std::sync::atomic::AtomicBool::new(false);
-    let t0 = std::time::Instant::now();
-    std::thread::scope(|scope| {
-        scope.spawn(|| {
-            let spin = ['|', '/', '-', '\\'];
-            let mut k = 0;
-            while !done.load(std::sync::atomic::Ordering::Relaxed) {
-                eprint!(
-                    "\r{label} {} {} runs, {:.1} s   ",
-                    spin[k % 4],
-                    ev.evaluations(),
-                    t0.elapsed().as_secs_f64()
-                );
-                k += 1;
-                std::thread::sleep(std::time::Duration::from_millis(100));
-            }
-            eprintln!(
-                "\r{label}: {} runs in {:.2} s          ",
-                ev.evaluations(),
-                t0.elapsed().as_secs_f64()
-            );
-        });
-        let result = search();
-        done.store(true, std::sync::atomic::Ordering::Relaxed);
-        result
-    })
+    work: impl FnOnce(Tick) -> R,
+) -> R {
+    if !show {
+        return work(&|| ());
+    }
+    let style = ProgressStyle::with_template("{prefix} [{wide_bar}] {pos}/{len} {msg} ({elapsed}, ETA {eta})")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
+    let bar = ProgressBar::new(total).with_style(style).with_prefix(label);
+    let message = || format!("{unit}, {} runs", ev.evaluations());
+    bar.set_message(message());
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    // Ticks come from rayon's threads: count and message under one lock, so the run count shown
+    // never goes back.
+    let lock = std::sync::Mutex::new(());
+    let out = work(&|| {
+        let _one_at_a_time = lock.lock();
+        bar.inc(1);
+        bar.set_message(message());
+    });
+    bar.finish_with_message(message());
+    out
 }
 
 /// Which tuned gains sit on a face of the search box: there the loop would have preferred a
@@ -340,6 +340,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         ..TuneOptions::default()
     };
     opts.validate().map_err(fail)?;
+    plot::check_heatmap_grid("--heatmap-grid", a.heatmap_grid).map_err(fail)?;
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
     let backend = backend(&a.backend, a.quiet)?;
@@ -354,30 +355,36 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         None => None,
     };
     let n_kinds = kinds.len();
+    let unit = match opts.method {
+        tune::Method::NelderMead => "starts",
+        tune::Method::ParticleSwarm => "swarm",
+    };
     let watched = |what: &'static str| {
-        move |i: usize, ev: &Evaluator, search: &dyn Fn() -> autotuner::error::Result<TuneResult>| {
-            if !progress {
-                return search();
-            }
+        move |i: usize, ev: &Evaluator, search: tune::Search| {
             let label = format!("[{}/{n_kinds}] {} ({what})", i + 1, ev.scenario().profile);
-            watch(&label, ev, search)
+            with_progress(progress, label, unit, opts.work_units(), ev, search)
         }
+    };
+    let over = |s: Scenario, set: &ScenarioSet, aggregate: Aggregate| {
+        let runs = set.runs(&s)?;
+        Evaluator::over(s, runs, aggregate, backend.clone())
+    };
+    // The evaluator the final gains were tuned with (for the plots).
+    let tuned_with = |s: Scenario| match &robust {
+        None => Evaluator::new(s, backend.clone()),
+        Some((set, aggregate)) => over(s, set, *aggregate),
     };
     let nominal = tune::tune_profiles_with(&base, &kinds, &backend, &opts, watched("nominal")).map_err(fail)?;
     let table = match &robust {
         None => nominal,
         Some((set, aggregate)) => {
-            let over = |s: Scenario, set: &ScenarioSet| {
-                let runs = set.runs(&s)?;
-                Evaluator::over(s, runs, *aggregate, backend.clone())
-            };
             let mut table =
-                tune::tune_profiles_over(&base, &kinds, &opts, |s| over(s, set), watched("robust")).map_err(fail)?;
+                tune::tune_profiles_over(&base, &kinds, &opts, tuned_with, watched("robust")).map_err(fail)?;
             let held_out = set.held_out();
             let mut rows = Vec::new();
             for (n, r) in nominal.profiles.iter().zip(&table.profiles) {
                 let s = scenario(r.profile, &a.scenario)?;
-                let held = over(s.clone(), &held_out).map_err(fail)?;
+                let held = over(s.clone(), &held_out, *aggregate).map_err(fail)?;
                 let nominal_ev = Evaluator::new(s, backend.clone()).map_err(fail)?;
                 rows.push(robust::Comparison {
                     profile: r.profile,
@@ -410,13 +417,21 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     }
     if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
         let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
-        let mut packages = Vec::new();
-        for r in &table.profiles {
+        let grid = a.heatmap_grid;
+        let mut extra = Vec::new();
+        for (i, r) in table.profiles.iter().enumerate() {
             let s = scenario(r.profile, &a.scenario)?;
             let bytes = ssp::archive(&s, &r.gains, fmus).map_err(|e| fmus_failure(fmu_dir, plant_fmu, e))?;
-            packages.push((format!("{}.ssp", r.profile), bytes));
+            extra.push((format!("{}.ssp", r.profile), bytes));
+            let ev = tuned_with(tune::profile_scenario(&base, r.profile)).map_err(fail)?;
+            let label = format!("[{}/{n_kinds}] {} (cost map)", i + 1, r.profile);
+            let total = (grid * grid) as u64;
+            let plots = with_progress(progress && grid > 0, label, "points", total, &ev, |tick| {
+                plot::profile_plots(&ev, r, &opts, grid, tick)
+            });
+            extra.extend(plots.map_err(fail)?);
         }
-        let written = export::write_all(dir, &table, packages).map_err(fail)?;
+        let written = export::write_all(dir, &table, extra).map_err(fail)?;
         for w in &written.warnings {
             eprintln!("warning: {w}");
         }
@@ -566,20 +581,19 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
     let run = ev.run(&gains, true).map_err(fail)?;
     let trace = run.trace.ok_or_else(|| Failure::Run("no trace recorded".into()))?;
     let csv = trace.to_csv();
-    let mut files: Vec<(PathBuf, String)> = Vec::new();
-    if let Some(p) = &a.svg {
-        let title = format!(
-            "{}: Kp = {}, Kd = {}, Ki = {} ({})",
-            a.profile,
-            gains.kp,
-            gains.kd,
-            gains.ki,
-            ev.backend_info().kind
-        );
-        files.push((p.clone(), plot::figure13_svg(&title, &trace)));
-    }
+    let title = format!(
+        "{}: Kp = {}, Kd = {}, Ki = {} ({})",
+        a.profile,
+        gains.kp,
+        gains.kd,
+        gains.ki,
+        ev.backend_info().kind
+    );
+    let flight = plot::Flight::new("closed loop", &gains, Ok(trace));
+    let figure = plot::Figure13::new(title, ev.scenario(), vec![flight], true);
+    let mut files = figure_files(&figure, &a.svg, &a.png)?;
     match &a.csv {
-        Some(p) => files.push((p.clone(), csv)),
+        Some(p) => files.push((p.clone(), csv.into_bytes())),
         None => print!("{csv}"),
     }
     write_files(&files)?;
@@ -639,7 +653,23 @@ pub fn ssp(a: SspArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn write_files(files: &[(PathBuf, String)]) -> Result<(), Failure> {
+/// `figure` rendered for the paths given (SVG, PNG).
+fn figure_files(
+    figure: &impl plot::Figure,
+    svg: &Option<PathBuf>,
+    png: &Option<PathBuf>,
+) -> Result<Vec<(PathBuf, Vec<u8>)>, Failure> {
+    let mut files = Vec::new();
+    if let Some(p) = svg {
+        files.push((p.clone(), plot::svg(figure).map_err(fail)?.into_bytes()));
+    }
+    if let Some(p) = png {
+        files.push((p.clone(), plot::png(figure).map_err(fail)?));
+    }
+    Ok(files)
+}
+
+fn write_files(files: &[(PathBuf, Vec<u8>)]) -> Result<(), Failure> {
     for (p, _) in files {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !dir.is_dir() {
@@ -656,16 +686,17 @@ pub fn pareto(a: ParetoArgs) -> Result<(), Failure> {
     let p = autotuner::energy::pareto(&Vehicle::rolling_spider(), descent, a.points, a.t_max)
         .map_err(|e| Failure::Usage(e.to_string()))?;
     let csv = autotuner::energy::pareto_csv(&p);
-    let mut files: Vec<(PathBuf, String)> = Vec::new();
-    if let Some(svg) = &a.svg {
-        let title = format!(
-            "Least landing energy vs landing time from {} m (Rolling Spider)",
-            a.h_start
-        );
-        files.push((svg.clone(), plot::pareto_svg(&title, &p)));
-    }
+    let title = format!(
+        "Least landing energy vs landing time from {} m (Rolling Spider)",
+        a.h_start
+    );
+    let figure = plot::ParetoPlot {
+        title: &title,
+        pareto: &p,
+    };
+    let mut files = figure_files(&figure, &a.svg, &a.png)?;
     match &a.csv {
-        Some(path) => files.push((path.clone(), csv)),
+        Some(path) => files.push((path.clone(), csv.into_bytes())),
         None => print!("{csv}"),
     }
     write_files(&files)

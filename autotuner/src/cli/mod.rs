@@ -24,7 +24,7 @@ pub enum Command {
     BetaTable(BetaTableArgs),
     /// The least landing energy for each landing time from the minimum time to --t-max (the
     /// energy-optimal profile, checked by clarabel), with every profile placed against it: CSV
-    /// and an SVG plot.
+    /// and a plot (SVG or PNG).
     Pareto(ParetoArgs),
     /// The energy-optimal landing time and energy for Algorithm A1's 91 altitudes (0.5-5 m),
     /// with the saving against each classical profile, as text, CSV or a C header.
@@ -39,12 +39,13 @@ pub enum Command {
     /// Build the FMU libraries (release) and write target/fmu/{2.0,3.0}/*.fmu.
     Bundle(BundleArgs),
     /// Tune the altitude controller for each profile (through the FMUs by default), print the
-    /// tuned gains beside the paper's Table 2 gains in the same loop, and write gain tables.
+    /// tuned gains beside the paper's Table 2 gains in the same loop, and write gain tables and
+    /// plots.
     Tune(TuneArgs),
     /// Tune each profile at a grid of start altitudes and write the gain schedule (JSON, CSV and
     /// a C99 lookup), checking the interpolation at the midpoints against gains tuned there.
     Schedule(ScheduleArgs),
-    /// One closed-loop run with given gains: CSV time series and an SVG plot (Figure 13).
+    /// One closed-loop run with given gains: CSV time series and Figure 13 as SVG or PNG.
     Simulate(SimulateArgs),
     /// An SSP 1.0 package of the closed loop with given gains (the four FMI 2.0 FMUs, their
     /// connections, the scenario and the gains as parameter values) for any SSP host.
@@ -287,9 +288,15 @@ pub struct TuneArgs {
     #[arg(long, default_value_t = 24)]
     pub particles: usize,
     /// Write gains.json, gains.csv, gains.md, gains.h, gains_parrot.m, PX4 .params and ArduPilot
-    /// .parm files and one SSP 1.0 package <profile>.ssp per profile here.
+    /// .parm files, one SSP 1.0 package <profile>.ssp per profile and the plots (per profile
+    /// <profile>_figure13.png/.svg: reference vs tuned vs Table 2 closed loop;
+    /// <profile>_cost_map.png/.svg: the cost over the searched box) here.
     #[arg(long)]
     pub out: Option<std::path::PathBuf>,
+    /// Points per axis of the cost heat map that --out draws for each profile, evaluated like
+    /// the tuning (N^2 evaluations per profile): 0 (no heat map) or 2..=100.
+    #[arg(long, default_value_t = 25)]
+    pub heatmap_grid: usize,
     /// Tune on a scenario set (the plant's mass, battery sag, motor lag, sensor noise drawn from
     /// ranges) instead of the nominal scenario, then score robust and nominal gains on fresh
     /// scenarios.
@@ -427,9 +434,12 @@ pub struct SimulateArgs {
     /// Write the CSV time series here (default: stdout).
     #[arg(long)]
     pub csv: Option<std::path::PathBuf>,
-    /// Write an SVG plot of reference vs altitude and of thrust here.
+    /// Write Figure 13 (altitude, tracking error, thrust command over time) as SVG here.
     #[arg(long)]
     pub svg: Option<std::path::PathBuf>,
+    /// Write Figure 13 as PNG here.
+    #[arg(long)]
+    pub png: Option<std::path::PathBuf>,
     /// What the inputs hold over the first step: outputs (the connected outputs at t = 0, as
     /// after an FMI initialisation exchange: the tuner, libcosim) or zero (fmpy 0.3's
     /// simulate_ssp, which starts every connector at 0).
@@ -630,9 +640,12 @@ pub struct ParetoArgs {
     /// Write the CSV here (default: stdout).
     #[arg(long)]
     pub csv: Option<std::path::PathBuf>,
-    /// Write the SVG plot here.
+    /// Write the plot as SVG here.
     #[arg(long)]
     pub svg: Option<std::path::PathBuf>,
+    /// Write the plot as PNG here.
+    #[arg(long)]
+    pub png: Option<std::path::PathBuf>,
 }
 
 /// Output format of the energy table.

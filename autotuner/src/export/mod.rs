@@ -1,6 +1,7 @@
 //! Gain tables for people and firmware: `gains.json`, `gains.csv`, `gains.md` (the paper's
 //! Table 2 layout), `gains.h` (C99), one PX4 and one ArduPilot parameter file per profile, and
-//! `gains_parrot.m` (MATLAB workspace variables for the Simulink Parrot model).
+//! `gains_parrot.m` (MATLAB workspace variables for the Simulink Parrot model); beside them the
+//! SSP packages of [`ssp`] and the plots of [`plot`] (PNG and SVG) that the caller adds to the set.
 //!
 //! Writes are atomic as a set: every file is written to a temporary file in the target
 //! directory first, and only when all of them are complete are they renamed into place; on an
@@ -28,6 +29,7 @@
 
 pub mod plot;
 pub mod ssp;
+mod typeset;
 
 use crate::error::{Error, Result};
 use crate::objective::Evaluation;
@@ -422,8 +424,8 @@ pub struct Written {
 }
 
 /// Writes `gains.json`, `gains.csv`, `gains.md`, `gains.h`, `gains_parrot.m`, one PX4 and one
-/// ArduPilot parameter file per profile, and the `extra` files (name, bytes: the SSP packages)
-/// to `dir` (created if missing), atomically as a set.
+/// ArduPilot parameter file per profile, and the `extra` files (name, bytes: the SSP packages
+/// and the plots) to `dir` (created if missing), atomically as a set.
 pub fn write_all(dir: &Path, t: &GainTable, extra: Vec<(String, Vec<u8>)>) -> Result<Written> {
     let mut files = vec![
         ("gains.json".to_string(), to_json(t)?),
@@ -652,11 +654,16 @@ mod tests {
     #[test]
     fn writes_all_or_nothing() {
         let dir = tempfile::tempdir().expect("tempdir");
-        let w = write_all(dir.path(), &table(), Vec::new()).expect("writes");
+        let plot = ("p.png".to_string(), vec![0x89, b'P', b'N', b'G']);
+        let w = write_all(dir.path(), &table(), vec![plot]).expect("writes");
         assert_eq!(
             w.paths.len(),
-            11,
-            "json, csv, md, h, m, and PX4 + ArduPilot per profile"
+            12,
+            "json, csv, md, h, m, PX4 + ArduPilot per profile, and the extra file"
+        );
+        assert_eq!(
+            std::fs::read(dir.path().join("p.png")).expect("read"),
+            [0x89, b'P', b'N', b'G']
         );
         assert!(w.paths.iter().all(|p| p.is_file()));
         let leftovers = std::fs::read_dir(dir.path())

@@ -31,6 +31,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
+/// A progress callback: called once per finished unit of work (a Nelder-Mead start, the swarm
+/// with its polish, a grid point), from any of rayon's threads. It is told nothing about the
+/// result and cannot change it: a progress bar's tick.
+pub type Tick<'a> = &'a (dyn Fn() + Sync);
+
 /// The paper's Table 2 gains (Kp [N/m], Kd [N s/m]), used with Ki = 0.01.
 pub const PAPER_TABLE2: [(ProfileKind, f64, f64); 3] = [
     (ProfileKind::MinimumTime, 3.695, 0.645),
@@ -261,6 +266,14 @@ impl TuneOptions {
         Ok(())
     }
 
+    /// The units of work [`tune_ticking`] reports: one per Nelder-Mead start, one for the swarm.
+    pub fn work_units(&self) -> u64 {
+        match self.method {
+            Method::NelderMead => self.starts as u64,
+            Method::ParticleSwarm => 1,
+        }
+    }
+
     fn dims(&self) -> usize {
         if self.tune_ki {
             3
@@ -436,6 +449,11 @@ fn particle_swarm(ev: &Evaluator, opts: &TuneOptions) -> Result<Vec<f64>> {
 /// Searches the gains of `ev`'s scenario. Runs on the current rayon pool (use
 /// `ThreadPool::install` to choose the threads); the result does not depend on how many.
 pub fn tune(ev: &Evaluator, opts: &TuneOptions) -> Result<TuneResult> {
+    tune_ticking(ev, opts, &|| ())
+}
+
+/// [`tune`], calling `tick` as each of its [`TuneOptions::work_units`] finishes.
+pub fn tune_ticking(ev: &Evaluator, opts: &TuneOptions, tick: Tick) -> Result<TuneResult> {
     opts.validate()?;
     let t0 = Instant::now();
     let e0 = ev.evaluations();
@@ -446,12 +464,18 @@ pub fn tune(ev: &Evaluator, opts: &TuneOptions) -> Result<TuneResult> {
             let starts = latin_hypercube(opts.starts, d, &mut rng);
             starts
                 .par_iter()
-                .map(|s0| nelder_mead(ev, opts, s0))
+                .map(|s0| {
+                    let run = nelder_mead(ev, opts, s0);
+                    tick();
+                    run
+                })
                 .collect::<Result<Vec<_>>>()?
         }
         Method::ParticleSwarm => {
             let s = particle_swarm(ev, opts)?;
-            vec![nelder_mead(ev, opts, &s)?]
+            let polished = nelder_mead(ev, opts, &s)?;
+            tick();
+            vec![polished]
         }
     };
     let best = runs
@@ -485,6 +509,11 @@ pub struct GridResult {
 /// Evaluates every point of the n^d grid over the box (s = i/(n-1) on each axis, so the
 /// corners are included), in parallel; the best is chosen by (cost, index).
 pub fn grid_search(ev: &Evaluator, opts: &TuneOptions, n: usize) -> Result<GridResult> {
+    grid_search_ticking(ev, opts, n, &|| ())
+}
+
+/// [`grid_search`], calling `tick` as each grid point is evaluated.
+pub fn grid_search_ticking(ev: &Evaluator, opts: &TuneOptions, n: usize, tick: Tick) -> Result<GridResult> {
     opts.validate()?;
     if !(2..=1000).contains(&n) {
         return Err(Error::invalid("n", n, "grid points per axis must be in [2, 1000]"));
@@ -500,7 +529,9 @@ pub fn grid_search(ev: &Evaluator, opts: &TuneOptions, n: usize) -> Result<GridR
                 s[j] = (rest % n) as f64 / (n - 1) as f64;
                 rest /= n;
             }
-            ev.evaluate(&opts.gains_at(&s))
+            let e = ev.evaluate(&opts.gains_at(&s));
+            tick();
+            e
         })
         .collect();
     let best = points
@@ -520,19 +551,31 @@ pub fn tune_profiles(
     backend: &crate::objective::BackendSpec,
     opts: &TuneOptions,
 ) -> Result<crate::export::GainTable> {
-    tune_profiles_with(base, kinds, backend, opts, |_, _, search| search())
+    tune_profiles_with(base, kinds, backend, opts, |_, _, search| search(&|| ()))
 }
 
+/// A profile's search as [`tune_profiles_with`] hands it to its caller: run it with a [`Tick`].
+pub type Search<'a> = &'a dyn Fn(Tick) -> Result<TuneResult>;
+
 /// [`tune_profiles`], with each profile's search run inside `around(index, evaluator, search)`,
-/// which must call `search` once: the caller can watch `evaluator` meanwhile (a progress bar).
+/// which must call `search` once, with a tick ([`tune_ticking`]): the caller can show progress
+/// meanwhile.
 pub fn tune_profiles_with(
     base: &crate::scenario::Scenario,
     kinds: &[ProfileKind],
     backend: &crate::objective::BackendSpec,
     opts: &TuneOptions,
-    around: impl FnMut(usize, &Evaluator, &dyn Fn() -> Result<TuneResult>) -> Result<TuneResult>,
+    around: impl FnMut(usize, &Evaluator, Search) -> Result<TuneResult>,
 ) -> Result<crate::export::GainTable> {
     tune_profiles_over(base, kinds, opts, |s| Evaluator::new(s, backend.clone()), around)
+}
+
+/// The scenario [`tune_profiles_over`] tunes `kind` on: `base` with its profile replaced.
+pub fn profile_scenario(base: &crate::scenario::Scenario, kind: ProfileKind) -> crate::scenario::Scenario {
+    crate::scenario::Scenario {
+        profile: kind,
+        ..base.clone()
+    }
 }
 
 /// [`tune_profiles_with`] with each profile's evaluator made by `make` from its scenario (a
@@ -543,7 +586,7 @@ pub fn tune_profiles_over(
     kinds: &[ProfileKind],
     opts: &TuneOptions,
     make: impl Fn(crate::scenario::Scenario) -> Result<Evaluator>,
-    mut around: impl FnMut(usize, &Evaluator, &dyn Fn() -> Result<TuneResult>) -> Result<TuneResult>,
+    mut around: impl FnMut(usize, &Evaluator, Search) -> Result<TuneResult>,
 ) -> Result<crate::export::GainTable> {
     opts.validate()?;
     if kinds.is_empty() {
@@ -552,12 +595,9 @@ pub fn tune_profiles_over(
     let mut rows = Vec::with_capacity(kinds.len());
     let mut info = None;
     for (i, &kind) in kinds.iter().enumerate() {
-        let scenario = crate::scenario::Scenario {
-            profile: kind,
-            ..base.clone()
-        };
+        let scenario = profile_scenario(base, kind);
         let ev = make(scenario.clone())?;
-        let result = around(i, &ev, &|| tune(&ev, opts))?;
+        let result = around(i, &ev, &|tick| tune_ticking(&ev, opts, tick))?;
         let paper = paper_gains(kind).map(|g| ev.evaluate(&g));
         rows.push(crate::export::ProfileGains::new(
             kind,
