@@ -27,6 +27,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::element::{ComposedElement, DashedPathElement};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// The font family every text is set in (the embedded font in PNGs, named in SVGs).
 const FAMILY: &str = "sans-serif";
@@ -419,13 +420,20 @@ impl Figure for ParetoPlot<'_> {
         )?;
         chart
             .draw_series(p.profiles.iter().zip(&placed).map(|(r, &at)| {
+                // Names in the right third end at their marker, so they stay on the canvas.
+                let (dx, h_pos) = if at.0 > x.0 + 0.66 * (x.1 - x.0) {
+                    (-8, HPos::Right)
+                } else {
+                    (8, HPos::Left)
+                };
+                let style = TextStyle::from((FAMILY, 14).into_font()).pos(Pos::new(h_pos, VPos::Top));
                 EmptyElement::at(at)
                     + Circle::new((0, 0), 5, LIMIT_COLOUR.filled())
-                    + Text::new(format!("{} ({} J)", r.profile, short(r.energy)), (8, -18), (FAMILY, 14))
+                    + Text::new(format!("{} ({} J)", r.profile, short(r.energy)), (dx, -18), style)
             }))?
             .label("a profile of Table 1 (its duration and energy)")
             .legend(|(x, y)| Circle::new((x + 13, y), 5, LIMIT_COLOUR.filled()));
-        legend(&mut chart, SeriesLabelPosition::UpperRight, 15)
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 15)
     }
 }
 
