@@ -108,7 +108,7 @@ def bits(xs):
 def tuned(cli, tmp_path_factory):
     """`autotuner tune --out` with a small search budget: the packages and the gains table."""
     out = tmp_path_factory.mktemp("tuned")
-    subprocess.run([str(cli), "tune", "--quiet", "--starts", "2", "--max-iters", "40", "--fmu-dir",
+    subprocess.run([str(cli), "tune", "--quiet", "--starts", "2", "--max-iters", "40", "--heatmap-grid", "0", "--fmu-dir",
                     str(fmu_dir() / "2.0"), "--out", str(out)], check=True, capture_output=True)
     table = json.loads((out / "gains.json").read_text())
     return out, {r["profile"]: r for r in table["profiles"]}
