@@ -11,7 +11,9 @@
 /// extern "C"` functions named as in `fmi2Functions.h` / `fmi3Functions.h`, each forwarding
 /// to the generic body in [`fmi2`](crate::fmi2) / [`fmi3`](crate::fmi3). Each function is
 /// also assigned to its header typedef (`fmi2DoStepTYPE`, ...), so signatures are checked
-/// against the official headers at compile time.
+/// against the official headers at compile time: the three version queries by a `const`, the
+/// others as fields of the table `__fmi_slave_exports::Fmu` (an [`Exports`](crate::api::Exports)
+/// implementation, through which tests such as the C-API fuzzer call them).
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
@@ -49,136 +51,180 @@ macro_rules! export_fmu {
             }
             const _: fmi3GetVersionTYPE = Some(fmi3GetVersion);
 
-            $crate::__fmi_slave_entries! {
-                fmi2::instantiate => fmi2Instantiate: fmi2InstantiateTYPE(a: fmi2String, b: fmi2Type, c: fmi2String, d: fmi2String, e: *const fmi2CallbackFunctions, f: fmi2Boolean, g: fmi2Boolean) -> fmi2Component;
-                fmi2::free_instance => fmi2FreeInstance: fmi2FreeInstanceTYPE(c: fmi2Component);
-                fmi2::set_debug_logging => fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE(c: fmi2Component, a: fmi2Boolean, n: usize, p: *const fmi2String) -> fmi2Status;
-                fmi2::setup_experiment => fmi2SetupExperiment: fmi2SetupExperimentTYPE(c: fmi2Component, a: fmi2Boolean, b: fmi2Real, d: fmi2Real, e: fmi2Boolean, f: fmi2Real) -> fmi2Status;
-                fmi2::enter_initialization_mode => fmi2EnterInitializationMode: fmi2EnterInitializationModeTYPE(c: fmi2Component) -> fmi2Status;
-                fmi2::exit_initialization_mode => fmi2ExitInitializationMode: fmi2ExitInitializationModeTYPE(c: fmi2Component) -> fmi2Status;
-                fmi2::terminate => fmi2Terminate: fmi2TerminateTYPE(c: fmi2Component) -> fmi2Status;
-                fmi2::reset => fmi2Reset: fmi2ResetTYPE(c: fmi2Component) -> fmi2Status;
-                fmi2::get_real => fmi2GetReal: fmi2GetRealTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Real) -> fmi2Status;
-                fmi2::get_integer => fmi2GetInteger: fmi2GetIntegerTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Integer) -> fmi2Status;
-                fmi2::get_boolean => fmi2GetBoolean: fmi2GetBooleanTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Boolean) -> fmi2Status;
-                fmi2::get_string => fmi2GetString: fmi2GetStringTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2String) -> fmi2Status;
-                fmi2::set_real => fmi2SetReal: fmi2SetRealTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Real) -> fmi2Status;
-                fmi2::set_integer => fmi2SetInteger: fmi2SetIntegerTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Integer) -> fmi2Status;
-                fmi2::set_boolean => fmi2SetBoolean: fmi2SetBooleanTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Boolean) -> fmi2Status;
-                fmi2::set_string => fmi2SetString: fmi2SetStringTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2String) -> fmi2Status;
-                fmi2::get_fmu_state => fmi2GetFMUstate: fmi2GetFMUstateTYPE(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status;
-                fmi2::set_fmu_state => fmi2SetFMUstate: fmi2SetFMUstateTYPE(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status;
-                fmi2::free_fmu_state => fmi2FreeFMUstate: fmi2FreeFMUstateTYPE(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status;
-                fmi2::serialized_fmu_state_size => fmi2SerializedFMUstateSize: fmi2SerializedFMUstateSizeTYPE(c: fmi2Component, s: fmi2FMUstate, n: *mut usize) -> fmi2Status;
-                fmi2::serialize_fmu_state => fmi2SerializeFMUstate: fmi2SerializeFMUstateTYPE(c: fmi2Component, s: fmi2FMUstate, b: *mut fmi2Byte, n: usize) -> fmi2Status;
-                fmi2::deserialize_fmu_state => fmi2DeSerializeFMUstate: fmi2DeSerializeFMUstateTYPE(c: fmi2Component, b: *const fmi2Byte, n: usize, s: *mut fmi2FMUstate) -> fmi2Status;
-                fmi2::get_directional_derivative => fmi2GetDirectionalDerivative: fmi2GetDirectionalDerivativeTYPE(c: fmi2Component, a: *const fmi2ValueReference, b: usize, d: *const fmi2ValueReference, e: usize, f: *const fmi2Real, g: *mut fmi2Real) -> fmi2Status;
-                fmi2::set_real_input_derivatives => fmi2SetRealInputDerivatives: fmi2SetRealInputDerivativesTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, o: *const fmi2Integer, x: *const fmi2Real) -> fmi2Status;
-                fmi2::get_real_output_derivatives => fmi2GetRealOutputDerivatives: fmi2GetRealOutputDerivativesTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, o: *const fmi2Integer, x: *mut fmi2Real) -> fmi2Status;
-                fmi2::do_step => fmi2DoStep: fmi2DoStepTYPE(c: fmi2Component, t: fmi2Real, h: fmi2Real, p: fmi2Boolean) -> fmi2Status;
-                fmi2::cancel_step => fmi2CancelStep: fmi2CancelStepTYPE(c: fmi2Component) -> fmi2Status;
-                fmi2::get_status => fmi2GetStatus: fmi2GetStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Status) -> fmi2Status;
-                fmi2::get_real_status => fmi2GetRealStatus: fmi2GetRealStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Real) -> fmi2Status;
-                fmi2::get_integer_status => fmi2GetIntegerStatus: fmi2GetIntegerStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Integer) -> fmi2Status;
-                fmi2::get_boolean_status => fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Boolean) -> fmi2Status;
-                fmi2::get_string_status => fmi2GetStringStatus: fmi2GetStringStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2String) -> fmi2Status;
-
-                fmi3::set_debug_logging => fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE(i: fmi3Instance, a: fmi3Boolean, n: usize, p: *const fmi3String) -> fmi3Status;
-                fmi3::instantiate_model_exchange => fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3InstanceEnvironment, g: fmi3LogMessageCallback) -> fmi3Instance;
-                fmi3::instantiate_co_simulation => fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3Boolean, g: fmi3Boolean, h: *const fmi3ValueReference, i: usize, j: fmi3InstanceEnvironment, k: fmi3LogMessageCallback, l: fmi3IntermediateUpdateCallback) -> fmi3Instance;
-                fmi3::instantiate_scheduled_execution => fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3InstanceEnvironment, g: fmi3LogMessageCallback, h: fmi3ClockUpdateCallback, i: fmi3LockPreemptionCallback, j: fmi3UnlockPreemptionCallback) -> fmi3Instance;
-                fmi3::free_instance => fmi3FreeInstance: fmi3FreeInstanceTYPE(i: fmi3Instance);
-                fmi3::enter_initialization_mode => fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE(i: fmi3Instance, a: fmi3Boolean, b: fmi3Float64, c: fmi3Float64, d: fmi3Boolean, e: fmi3Float64) -> fmi3Status;
-                fmi3::exit_initialization_mode => fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::enter_event_mode => fmi3EnterEventMode: fmi3EnterEventModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::terminate => fmi3Terminate: fmi3TerminateTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::reset => fmi3Reset: fmi3ResetTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::get_float32 => fmi3GetFloat32: fmi3GetFloat32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Float32, m: usize) -> fmi3Status;
-                fmi3::get_float64 => fmi3GetFloat64: fmi3GetFloat64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Float64, m: usize) -> fmi3Status;
-                fmi3::get_int8 => fmi3GetInt8: fmi3GetInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int8, m: usize) -> fmi3Status;
-                fmi3::get_uint8 => fmi3GetUInt8: fmi3GetUInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt8, m: usize) -> fmi3Status;
-                fmi3::get_int16 => fmi3GetInt16: fmi3GetInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int16, m: usize) -> fmi3Status;
-                fmi3::get_uint16 => fmi3GetUInt16: fmi3GetUInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt16, m: usize) -> fmi3Status;
-                fmi3::get_int32 => fmi3GetInt32: fmi3GetInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int32, m: usize) -> fmi3Status;
-                fmi3::get_uint32 => fmi3GetUInt32: fmi3GetUInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt32, m: usize) -> fmi3Status;
-                fmi3::get_int64 => fmi3GetInt64: fmi3GetInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int64, m: usize) -> fmi3Status;
-                fmi3::get_uint64 => fmi3GetUInt64: fmi3GetUInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt64, m: usize) -> fmi3Status;
-                fmi3::get_boolean => fmi3GetBoolean: fmi3GetBooleanTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Boolean, m: usize) -> fmi3Status;
-                fmi3::get_string => fmi3GetString: fmi3GetStringTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3String, m: usize) -> fmi3Status;
-                fmi3::get_binary => fmi3GetBinary: fmi3GetBinaryTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, s: *mut usize, x: *mut fmi3Binary, m: usize) -> fmi3Status;
-                fmi3::get_clock => fmi3GetClock: fmi3GetClockTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Clock) -> fmi3Status;
-                fmi3::set_float32 => fmi3SetFloat32: fmi3SetFloat32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Float32, m: usize) -> fmi3Status;
-                fmi3::set_float64 => fmi3SetFloat64: fmi3SetFloat64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Float64, m: usize) -> fmi3Status;
-                fmi3::set_int8 => fmi3SetInt8: fmi3SetInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int8, m: usize) -> fmi3Status;
-                fmi3::set_uint8 => fmi3SetUInt8: fmi3SetUInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt8, m: usize) -> fmi3Status;
-                fmi3::set_int16 => fmi3SetInt16: fmi3SetInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int16, m: usize) -> fmi3Status;
-                fmi3::set_uint16 => fmi3SetUInt16: fmi3SetUInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt16, m: usize) -> fmi3Status;
-                fmi3::set_int32 => fmi3SetInt32: fmi3SetInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int32, m: usize) -> fmi3Status;
-                fmi3::set_uint32 => fmi3SetUInt32: fmi3SetUInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt32, m: usize) -> fmi3Status;
-                fmi3::set_int64 => fmi3SetInt64: fmi3SetInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int64, m: usize) -> fmi3Status;
-                fmi3::set_uint64 => fmi3SetUInt64: fmi3SetUInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt64, m: usize) -> fmi3Status;
-                fmi3::set_boolean => fmi3SetBoolean: fmi3SetBooleanTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Boolean, m: usize) -> fmi3Status;
-                fmi3::set_string => fmi3SetString: fmi3SetStringTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3String, m: usize) -> fmi3Status;
-                fmi3::set_binary => fmi3SetBinary: fmi3SetBinaryTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, s: *const usize, x: *const fmi3Binary, m: usize) -> fmi3Status;
-                fmi3::set_clock => fmi3SetClock: fmi3SetClockTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Clock) -> fmi3Status;
-                fmi3::get_number_of_variable_dependencies => fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE(i: fmi3Instance, v: fmi3ValueReference, n: *mut usize) -> fmi3Status;
-                fmi3::get_variable_dependencies => fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE(i: fmi3Instance, v: fmi3ValueReference, a: *mut usize, b: *mut fmi3ValueReference, c: *mut usize, d: *mut fmi3DependencyKind, n: usize) -> fmi3Status;
-                fmi3::get_fmu_state => fmi3GetFMUState: fmi3GetFMUStateTYPE(i: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status;
-                fmi3::set_fmu_state => fmi3SetFMUState: fmi3SetFMUStateTYPE(i: fmi3Instance, s: fmi3FMUState) -> fmi3Status;
-                fmi3::free_fmu_state => fmi3FreeFMUState: fmi3FreeFMUStateTYPE(i: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status;
-                fmi3::serialized_fmu_state_size => fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE(i: fmi3Instance, s: fmi3FMUState, n: *mut usize) -> fmi3Status;
-                fmi3::serialize_fmu_state => fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE(i: fmi3Instance, s: fmi3FMUState, b: *mut fmi3Byte, n: usize) -> fmi3Status;
-                fmi3::deserialize_fmu_state => fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE(i: fmi3Instance, b: *const fmi3Byte, n: usize, s: *mut fmi3FMUState) -> fmi3Status;
-                fmi3::get_directional_derivative => fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE(i: fmi3Instance, a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) -> fmi3Status;
-                fmi3::get_adjoint_derivative => fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE(i: fmi3Instance, a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) -> fmi3Status;
-                fmi3::enter_configuration_mode => fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::exit_configuration_mode => fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::get_interval_decimal => fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3Float64, q: *mut fmi3IntervalQualifier) -> fmi3Status;
-                fmi3::get_interval_fraction => fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3UInt64, b: *mut fmi3UInt64, q: *mut fmi3IntervalQualifier) -> fmi3Status;
-                fmi3::get_shift_decimal => fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3Float64) -> fmi3Status;
-                fmi3::get_shift_fraction => fmi3GetShiftFraction: fmi3GetShiftFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3UInt64, b: *mut fmi3UInt64) -> fmi3Status;
-                fmi3::set_interval_decimal => fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3Float64) -> fmi3Status;
-                fmi3::set_interval_fraction => fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3UInt64, b: *const fmi3UInt64) -> fmi3Status;
-                fmi3::set_shift_decimal => fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3Float64) -> fmi3Status;
-                fmi3::set_shift_fraction => fmi3SetShiftFraction: fmi3SetShiftFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3UInt64, b: *const fmi3UInt64) -> fmi3Status;
-                fmi3::evaluate_discrete_states => fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::update_discrete_states => fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE(i: fmi3Instance, a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Boolean, e: *mut fmi3Boolean, f: *mut fmi3Float64) -> fmi3Status;
-                fmi3::enter_continuous_time_mode => fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::completed_integrator_step => fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE(i: fmi3Instance, a: fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean) -> fmi3Status;
-                fmi3::set_time => fmi3SetTime: fmi3SetTimeTYPE(i: fmi3Instance, t: fmi3Float64) -> fmi3Status;
-                fmi3::set_continuous_states => fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE(i: fmi3Instance, x: *const fmi3Float64, n: usize) -> fmi3Status;
-                fmi3::get_continuous_state_derivatives => fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
-                fmi3::get_event_indicators => fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
-                fmi3::get_continuous_states => fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
-                fmi3::get_nominals_of_continuous_states => fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
-                fmi3::get_number_of_event_indicators => fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE(i: fmi3Instance, n: *mut usize) -> fmi3Status;
-                fmi3::get_number_of_continuous_states => fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE(i: fmi3Instance, n: *mut usize) -> fmi3Status;
-                fmi3::enter_step_mode => fmi3EnterStepMode: fmi3EnterStepModeTYPE(i: fmi3Instance) -> fmi3Status;
-                fmi3::get_output_derivatives => fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, o: *const fmi3Int32, x: *mut fmi3Float64, m: usize) -> fmi3Status;
-                fmi3::do_step => fmi3DoStep: fmi3DoStepTYPE(i: fmi3Instance, t: fmi3Float64, h: fmi3Float64, p: fmi3Boolean, a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Float64) -> fmi3Status;
-                fmi3::activate_model_partition => fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE(i: fmi3Instance, v: fmi3ValueReference, t: fmi3Float64) -> fmi3Status;
-            }
+            $crate::__fmi_slave_functions!(__fmi_slave_entries);
         }
     };
 }
 
-/// Internal: one forwarding `#[no_mangle]` function per line, plus the typedef check.
+/// Internal: every exported function that creates or takes an instance (all but the three
+/// version and platform queries), one per line: `body => name: typedef(args) -> ret;`, given
+/// to the macro `$callback` of this crate. [`export_fmu!`] defines the functions from it and
+/// [`crate::api::Functions`] is the table of them, so that the list exists once.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmi_slave_functions {
+    ($callback:ident) => {
+        $crate::$callback! {
+            fmi2::instantiate => fmi2Instantiate: fmi2InstantiateTYPE(a: fmi2String, b: fmi2Type, c: fmi2String, d: fmi2String, e: *const fmi2CallbackFunctions, f: fmi2Boolean, g: fmi2Boolean) -> fmi2Component;
+            fmi2::free_instance => fmi2FreeInstance: fmi2FreeInstanceTYPE(c: fmi2Component);
+            fmi2::set_debug_logging => fmi2SetDebugLogging: fmi2SetDebugLoggingTYPE(c: fmi2Component, a: fmi2Boolean, n: usize, p: *const fmi2String) -> fmi2Status;
+            fmi2::setup_experiment => fmi2SetupExperiment: fmi2SetupExperimentTYPE(c: fmi2Component, a: fmi2Boolean, b: fmi2Real, d: fmi2Real, e: fmi2Boolean, f: fmi2Real) -> fmi2Status;
+            fmi2::enter_initialization_mode => fmi2EnterInitializationMode: fmi2EnterInitializationModeTYPE(c: fmi2Component) -> fmi2Status;
+            fmi2::exit_initialization_mode => fmi2ExitInitializationMode: fmi2ExitInitializationModeTYPE(c: fmi2Component) -> fmi2Status;
+            fmi2::terminate => fmi2Terminate: fmi2TerminateTYPE(c: fmi2Component) -> fmi2Status;
+            fmi2::reset => fmi2Reset: fmi2ResetTYPE(c: fmi2Component) -> fmi2Status;
+            fmi2::get_real => fmi2GetReal: fmi2GetRealTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Real) -> fmi2Status;
+            fmi2::get_integer => fmi2GetInteger: fmi2GetIntegerTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Integer) -> fmi2Status;
+            fmi2::get_boolean => fmi2GetBoolean: fmi2GetBooleanTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2Boolean) -> fmi2Status;
+            fmi2::get_string => fmi2GetString: fmi2GetStringTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *mut fmi2String) -> fmi2Status;
+            fmi2::set_real => fmi2SetReal: fmi2SetRealTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Real) -> fmi2Status;
+            fmi2::set_integer => fmi2SetInteger: fmi2SetIntegerTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Integer) -> fmi2Status;
+            fmi2::set_boolean => fmi2SetBoolean: fmi2SetBooleanTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2Boolean) -> fmi2Status;
+            fmi2::set_string => fmi2SetString: fmi2SetStringTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, x: *const fmi2String) -> fmi2Status;
+            fmi2::get_fmu_state => fmi2GetFMUstate: fmi2GetFMUstateTYPE(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status;
+            fmi2::set_fmu_state => fmi2SetFMUstate: fmi2SetFMUstateTYPE(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status;
+            fmi2::free_fmu_state => fmi2FreeFMUstate: fmi2FreeFMUstateTYPE(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status;
+            fmi2::serialized_fmu_state_size => fmi2SerializedFMUstateSize: fmi2SerializedFMUstateSizeTYPE(c: fmi2Component, s: fmi2FMUstate, n: *mut usize) -> fmi2Status;
+            fmi2::serialize_fmu_state => fmi2SerializeFMUstate: fmi2SerializeFMUstateTYPE(c: fmi2Component, s: fmi2FMUstate, b: *mut fmi2Byte, n: usize) -> fmi2Status;
+            fmi2::deserialize_fmu_state => fmi2DeSerializeFMUstate: fmi2DeSerializeFMUstateTYPE(c: fmi2Component, b: *const fmi2Byte, n: usize, s: *mut fmi2FMUstate) -> fmi2Status;
+            fmi2::get_directional_derivative => fmi2GetDirectionalDerivative: fmi2GetDirectionalDerivativeTYPE(c: fmi2Component, a: *const fmi2ValueReference, b: usize, d: *const fmi2ValueReference, e: usize, f: *const fmi2Real, g: *mut fmi2Real) -> fmi2Status;
+            fmi2::set_real_input_derivatives => fmi2SetRealInputDerivatives: fmi2SetRealInputDerivativesTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, o: *const fmi2Integer, x: *const fmi2Real) -> fmi2Status;
+            fmi2::get_real_output_derivatives => fmi2GetRealOutputDerivatives: fmi2GetRealOutputDerivativesTYPE(c: fmi2Component, v: *const fmi2ValueReference, n: usize, o: *const fmi2Integer, x: *mut fmi2Real) -> fmi2Status;
+            fmi2::do_step => fmi2DoStep: fmi2DoStepTYPE(c: fmi2Component, t: fmi2Real, h: fmi2Real, p: fmi2Boolean) -> fmi2Status;
+            fmi2::cancel_step => fmi2CancelStep: fmi2CancelStepTYPE(c: fmi2Component) -> fmi2Status;
+            fmi2::get_status => fmi2GetStatus: fmi2GetStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Status) -> fmi2Status;
+            fmi2::get_real_status => fmi2GetRealStatus: fmi2GetRealStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Real) -> fmi2Status;
+            fmi2::get_integer_status => fmi2GetIntegerStatus: fmi2GetIntegerStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Integer) -> fmi2Status;
+            fmi2::get_boolean_status => fmi2GetBooleanStatus: fmi2GetBooleanStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2Boolean) -> fmi2Status;
+            fmi2::get_string_status => fmi2GetStringStatus: fmi2GetStringStatusTYPE(c: fmi2Component, k: fmi2StatusKind, x: *mut fmi2String) -> fmi2Status;
+
+            fmi3::set_debug_logging => fmi3SetDebugLogging: fmi3SetDebugLoggingTYPE(i: fmi3Instance, a: fmi3Boolean, n: usize, p: *const fmi3String) -> fmi3Status;
+            fmi3::instantiate_model_exchange => fmi3InstantiateModelExchange: fmi3InstantiateModelExchangeTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3InstanceEnvironment, g: fmi3LogMessageCallback) -> fmi3Instance;
+            fmi3::instantiate_co_simulation => fmi3InstantiateCoSimulation: fmi3InstantiateCoSimulationTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3Boolean, g: fmi3Boolean, h: *const fmi3ValueReference, i: usize, j: fmi3InstanceEnvironment, k: fmi3LogMessageCallback, l: fmi3IntermediateUpdateCallback) -> fmi3Instance;
+            fmi3::instantiate_scheduled_execution => fmi3InstantiateScheduledExecution: fmi3InstantiateScheduledExecutionTYPE(a: fmi3String, b: fmi3String, c: fmi3String, d: fmi3Boolean, e: fmi3Boolean, f: fmi3InstanceEnvironment, g: fmi3LogMessageCallback, h: fmi3ClockUpdateCallback, i: fmi3LockPreemptionCallback, j: fmi3UnlockPreemptionCallback) -> fmi3Instance;
+            fmi3::free_instance => fmi3FreeInstance: fmi3FreeInstanceTYPE(i: fmi3Instance);
+            fmi3::enter_initialization_mode => fmi3EnterInitializationMode: fmi3EnterInitializationModeTYPE(i: fmi3Instance, a: fmi3Boolean, b: fmi3Float64, c: fmi3Float64, d: fmi3Boolean, e: fmi3Float64) -> fmi3Status;
+            fmi3::exit_initialization_mode => fmi3ExitInitializationMode: fmi3ExitInitializationModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::enter_event_mode => fmi3EnterEventMode: fmi3EnterEventModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::terminate => fmi3Terminate: fmi3TerminateTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::reset => fmi3Reset: fmi3ResetTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::get_float32 => fmi3GetFloat32: fmi3GetFloat32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Float32, m: usize) -> fmi3Status;
+            fmi3::get_float64 => fmi3GetFloat64: fmi3GetFloat64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Float64, m: usize) -> fmi3Status;
+            fmi3::get_int8 => fmi3GetInt8: fmi3GetInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int8, m: usize) -> fmi3Status;
+            fmi3::get_uint8 => fmi3GetUInt8: fmi3GetUInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt8, m: usize) -> fmi3Status;
+            fmi3::get_int16 => fmi3GetInt16: fmi3GetInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int16, m: usize) -> fmi3Status;
+            fmi3::get_uint16 => fmi3GetUInt16: fmi3GetUInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt16, m: usize) -> fmi3Status;
+            fmi3::get_int32 => fmi3GetInt32: fmi3GetInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int32, m: usize) -> fmi3Status;
+            fmi3::get_uint32 => fmi3GetUInt32: fmi3GetUInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt32, m: usize) -> fmi3Status;
+            fmi3::get_int64 => fmi3GetInt64: fmi3GetInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Int64, m: usize) -> fmi3Status;
+            fmi3::get_uint64 => fmi3GetUInt64: fmi3GetUInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3UInt64, m: usize) -> fmi3Status;
+            fmi3::get_boolean => fmi3GetBoolean: fmi3GetBooleanTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Boolean, m: usize) -> fmi3Status;
+            fmi3::get_string => fmi3GetString: fmi3GetStringTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3String, m: usize) -> fmi3Status;
+            fmi3::get_binary => fmi3GetBinary: fmi3GetBinaryTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, s: *mut usize, x: *mut fmi3Binary, m: usize) -> fmi3Status;
+            fmi3::get_clock => fmi3GetClock: fmi3GetClockTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *mut fmi3Clock) -> fmi3Status;
+            fmi3::set_float32 => fmi3SetFloat32: fmi3SetFloat32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Float32, m: usize) -> fmi3Status;
+            fmi3::set_float64 => fmi3SetFloat64: fmi3SetFloat64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Float64, m: usize) -> fmi3Status;
+            fmi3::set_int8 => fmi3SetInt8: fmi3SetInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int8, m: usize) -> fmi3Status;
+            fmi3::set_uint8 => fmi3SetUInt8: fmi3SetUInt8TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt8, m: usize) -> fmi3Status;
+            fmi3::set_int16 => fmi3SetInt16: fmi3SetInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int16, m: usize) -> fmi3Status;
+            fmi3::set_uint16 => fmi3SetUInt16: fmi3SetUInt16TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt16, m: usize) -> fmi3Status;
+            fmi3::set_int32 => fmi3SetInt32: fmi3SetInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int32, m: usize) -> fmi3Status;
+            fmi3::set_uint32 => fmi3SetUInt32: fmi3SetUInt32TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt32, m: usize) -> fmi3Status;
+            fmi3::set_int64 => fmi3SetInt64: fmi3SetInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Int64, m: usize) -> fmi3Status;
+            fmi3::set_uint64 => fmi3SetUInt64: fmi3SetUInt64TYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3UInt64, m: usize) -> fmi3Status;
+            fmi3::set_boolean => fmi3SetBoolean: fmi3SetBooleanTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Boolean, m: usize) -> fmi3Status;
+            fmi3::set_string => fmi3SetString: fmi3SetStringTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3String, m: usize) -> fmi3Status;
+            fmi3::set_binary => fmi3SetBinary: fmi3SetBinaryTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, s: *const usize, x: *const fmi3Binary, m: usize) -> fmi3Status;
+            fmi3::set_clock => fmi3SetClock: fmi3SetClockTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, x: *const fmi3Clock) -> fmi3Status;
+            fmi3::get_number_of_variable_dependencies => fmi3GetNumberOfVariableDependencies: fmi3GetNumberOfVariableDependenciesTYPE(i: fmi3Instance, v: fmi3ValueReference, n: *mut usize) -> fmi3Status;
+            fmi3::get_variable_dependencies => fmi3GetVariableDependencies: fmi3GetVariableDependenciesTYPE(i: fmi3Instance, v: fmi3ValueReference, a: *mut usize, b: *mut fmi3ValueReference, c: *mut usize, d: *mut fmi3DependencyKind, n: usize) -> fmi3Status;
+            fmi3::get_fmu_state => fmi3GetFMUState: fmi3GetFMUStateTYPE(i: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status;
+            fmi3::set_fmu_state => fmi3SetFMUState: fmi3SetFMUStateTYPE(i: fmi3Instance, s: fmi3FMUState) -> fmi3Status;
+            fmi3::free_fmu_state => fmi3FreeFMUState: fmi3FreeFMUStateTYPE(i: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status;
+            fmi3::serialized_fmu_state_size => fmi3SerializedFMUStateSize: fmi3SerializedFMUStateSizeTYPE(i: fmi3Instance, s: fmi3FMUState, n: *mut usize) -> fmi3Status;
+            fmi3::serialize_fmu_state => fmi3SerializeFMUState: fmi3SerializeFMUStateTYPE(i: fmi3Instance, s: fmi3FMUState, b: *mut fmi3Byte, n: usize) -> fmi3Status;
+            fmi3::deserialize_fmu_state => fmi3DeserializeFMUState: fmi3DeserializeFMUStateTYPE(i: fmi3Instance, b: *const fmi3Byte, n: usize, s: *mut fmi3FMUState) -> fmi3Status;
+            fmi3::get_directional_derivative => fmi3GetDirectionalDerivative: fmi3GetDirectionalDerivativeTYPE(i: fmi3Instance, a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) -> fmi3Status;
+            fmi3::get_adjoint_derivative => fmi3GetAdjointDerivative: fmi3GetAdjointDerivativeTYPE(i: fmi3Instance, a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize, e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, h: usize) -> fmi3Status;
+            fmi3::enter_configuration_mode => fmi3EnterConfigurationMode: fmi3EnterConfigurationModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::exit_configuration_mode => fmi3ExitConfigurationMode: fmi3ExitConfigurationModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::get_interval_decimal => fmi3GetIntervalDecimal: fmi3GetIntervalDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3Float64, q: *mut fmi3IntervalQualifier) -> fmi3Status;
+            fmi3::get_interval_fraction => fmi3GetIntervalFraction: fmi3GetIntervalFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3UInt64, b: *mut fmi3UInt64, q: *mut fmi3IntervalQualifier) -> fmi3Status;
+            fmi3::get_shift_decimal => fmi3GetShiftDecimal: fmi3GetShiftDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3Float64) -> fmi3Status;
+            fmi3::get_shift_fraction => fmi3GetShiftFraction: fmi3GetShiftFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *mut fmi3UInt64, b: *mut fmi3UInt64) -> fmi3Status;
+            fmi3::set_interval_decimal => fmi3SetIntervalDecimal: fmi3SetIntervalDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3Float64) -> fmi3Status;
+            fmi3::set_interval_fraction => fmi3SetIntervalFraction: fmi3SetIntervalFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3UInt64, b: *const fmi3UInt64) -> fmi3Status;
+            fmi3::set_shift_decimal => fmi3SetShiftDecimal: fmi3SetShiftDecimalTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3Float64) -> fmi3Status;
+            fmi3::set_shift_fraction => fmi3SetShiftFraction: fmi3SetShiftFractionTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, a: *const fmi3UInt64, b: *const fmi3UInt64) -> fmi3Status;
+            fmi3::evaluate_discrete_states => fmi3EvaluateDiscreteStates: fmi3EvaluateDiscreteStatesTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::update_discrete_states => fmi3UpdateDiscreteStates: fmi3UpdateDiscreteStatesTYPE(i: fmi3Instance, a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Boolean, e: *mut fmi3Boolean, f: *mut fmi3Float64) -> fmi3Status;
+            fmi3::enter_continuous_time_mode => fmi3EnterContinuousTimeMode: fmi3EnterContinuousTimeModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::completed_integrator_step => fmi3CompletedIntegratorStep: fmi3CompletedIntegratorStepTYPE(i: fmi3Instance, a: fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean) -> fmi3Status;
+            fmi3::set_time => fmi3SetTime: fmi3SetTimeTYPE(i: fmi3Instance, t: fmi3Float64) -> fmi3Status;
+            fmi3::set_continuous_states => fmi3SetContinuousStates: fmi3SetContinuousStatesTYPE(i: fmi3Instance, x: *const fmi3Float64, n: usize) -> fmi3Status;
+            fmi3::get_continuous_state_derivatives => fmi3GetContinuousStateDerivatives: fmi3GetContinuousStateDerivativesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
+            fmi3::get_event_indicators => fmi3GetEventIndicators: fmi3GetEventIndicatorsTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
+            fmi3::get_continuous_states => fmi3GetContinuousStates: fmi3GetContinuousStatesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
+            fmi3::get_nominals_of_continuous_states => fmi3GetNominalsOfContinuousStates: fmi3GetNominalsOfContinuousStatesTYPE(i: fmi3Instance, x: *mut fmi3Float64, n: usize) -> fmi3Status;
+            fmi3::get_number_of_event_indicators => fmi3GetNumberOfEventIndicators: fmi3GetNumberOfEventIndicatorsTYPE(i: fmi3Instance, n: *mut usize) -> fmi3Status;
+            fmi3::get_number_of_continuous_states => fmi3GetNumberOfContinuousStates: fmi3GetNumberOfContinuousStatesTYPE(i: fmi3Instance, n: *mut usize) -> fmi3Status;
+            fmi3::enter_step_mode => fmi3EnterStepMode: fmi3EnterStepModeTYPE(i: fmi3Instance) -> fmi3Status;
+            fmi3::get_output_derivatives => fmi3GetOutputDerivatives: fmi3GetOutputDerivativesTYPE(i: fmi3Instance, v: *const fmi3ValueReference, n: usize, o: *const fmi3Int32, x: *mut fmi3Float64, m: usize) -> fmi3Status;
+            fmi3::do_step => fmi3DoStep: fmi3DoStepTYPE(i: fmi3Instance, t: fmi3Float64, h: fmi3Float64, p: fmi3Boolean, a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Float64) -> fmi3Status;
+            fmi3::activate_model_partition => fmi3ActivateModelPartition: fmi3ActivateModelPartitionTYPE(i: fmi3Instance, v: fmi3ValueReference, t: fmi3Float64) -> fmi3Status;
+        }
+    };
+}
+
+/// Internal: one forwarding `#[no_mangle]` function per line, and the table of them
+/// ([`crate::api::Exports`]), whose fields are typed by the header typedefs (`fmi2DoStepTYPE`,
+/// ...), so that a signature mismatch does not compile.
 #[doc(hidden)]
 #[macro_export]
 macro_rules! __fmi_slave_entries {
-    ($($module:ident :: $body:ident => $name:ident : $typedef:ident ($($arg:ident : $ty:ty),*) $(-> $ret:ty)?;)*) => {$(
-        #[doc = concat!("`", stringify!($name), "`, forwarded to `fmi_slave::", stringify!($module), "::", stringify!($body), "`.")]
-        ///
-        /// # Safety
-        /// The caller follows the FMI calling rules (valid pointers and counts, instances
-        /// and FMU states from this library).
-        #[no_mangle]
-        #[allow(clippy::too_many_arguments)]
-        pub unsafe extern "C" fn $name($($arg: $ty),*) $(-> $ret)? {
-            // SAFETY: the arguments are forwarded unchanged; the body's contract is exactly
-            // the FMI calling rules the caller of this exported function must follow.
-            unsafe { $crate::$module::$body::<M>($($arg),*) }
+    ($($module:ident :: $body:ident => $name:ident : $typedef:ident ($($arg:ident : $ty:ty),*) $(-> $ret:ty)?;)*) => {
+        $(
+            #[doc = concat!("`", stringify!($name), "`, forwarded to `fmi_slave::", stringify!($module), "::", stringify!($body), "`.")]
+            ///
+            /// # Safety
+            /// The caller follows the FMI calling rules (valid pointers and counts, instances
+            /// and FMU states from this library).
+            #[no_mangle]
+            #[allow(clippy::too_many_arguments)]
+            pub unsafe extern "C" fn $name($($arg: $ty),*) $(-> $ret)? {
+                // SAFETY: the arguments are forwarded unchanged; the body's contract is exactly
+                // the FMI calling rules the caller of this exported function must follow.
+                unsafe { $crate::$module::$body::<M>($($arg),*) }
+            }
+        )*
+
+        /// This model's exported functions as a table (see [`fmi_slave::api::Exports`]).
+        pub struct Fmu;
+
+        // SAFETY: the table holds exactly the functions defined above, each the FMI function
+        // of its name for the model `M`.
+        unsafe impl $crate::api::Exports for Fmu {
+            type Model = M;
+            const FUNCTIONS: $crate::api::Functions = $crate::api::Functions { $($name),* };
         }
-        const _: $typedef = Some($name);
-    )*};
+    };
+}
+
+/// Internal: the struct [`crate::api::Functions`], one field per exported function, typed by
+/// its header typedef.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __fmi_slave_table {
+    ($($module:ident :: $body:ident => $name:ident : $typedef:ident ($($arg:ident : $ty:ty),*) $(-> $ret:ty)?;)*) => {
+        /// Every exported function of one model that creates or takes an instance (all but
+        /// the three version and platform queries), under its C name.
+        #[allow(non_snake_case)]
+        #[derive(Clone, Copy)]
+        pub struct Functions {
+            $(
+                #[doc = concat!("`", stringify!($name), "`.")]
+                pub $name: <$typedef as $crate::api::Typedef>::Fn,
+            )*
+        }
+    };
 }

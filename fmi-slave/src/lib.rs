@@ -15,8 +15,9 @@
 //! [`model`] (trait, table types), [`xml`] and [`token`] (model description),
 //! [`state`] (allowed states per function), [`instance`] (instance, logging, dispatcher),
 //! [`common`], [`fmi2`], [`fmi3`] (entry point bodies), [`serialize`] (state bytes),
-//! and the macro in `export.rs`.
+//! the macro in `export.rs`, and [`api`] (the exported functions as a table).
 
+pub mod api;
 pub mod common;
 mod export;
 pub mod fmi2;
