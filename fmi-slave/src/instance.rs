@@ -152,6 +152,7 @@ impl Sink {
 pub struct Snapshot<M> {
     state: State,
     time: f64,
+    initialized: bool,
     model: M,
 }
 
@@ -189,6 +190,9 @@ pub struct Instance<M: Model> {
     time: f64,
     stop_time: Option<f64>,
     model: M,
+    /// Whether the model went through `exit_initialization` since instantiate or reset: only
+    /// then do its parameters form a valid model, and its state is what `Model::save` writes.
+    initialized: bool,
     state_tag: u128,
     /// The FMU states this instance handed out and that are not freed yet (boxed
     /// [`Snapshot`]s); freeInstance frees them, and only these pointers are ever
@@ -197,7 +201,8 @@ pub struct Instance<M: Model> {
 }
 
 const STATE_MAGIC: &[u8; 8] = b"FMISLAVE";
-const STATE_FORMAT: u32 = 1;
+/// 2: the `initialized` flag, and the variable values of a model that is not.
+const STATE_FORMAT: u32 = 2;
 
 /// Tolerance when comparing a communication point with the expected one.
 fn time_tolerance(expected: f64, h: f64) -> f64 {
@@ -452,6 +457,7 @@ impl<M: Model> Instance<M> {
             time: M::INFO.default_experiment.start_time,
             stop_time: None,
             model: M::default(),
+            initialized: false,
             state_tag: fnv1a_128(instantiation_token::<M>(FmiVersion::V3).as_bytes()),
             states: Vec::new(),
         }))
@@ -547,6 +553,7 @@ impl<M: Model> Instance<M> {
     /// Reset: start values, Instantiated, no stop time.
     pub fn reset(&mut self) {
         self.model = M::default();
+        self.initialized = false;
         self.time = M::INFO.default_experiment.start_time;
         self.stop_time = None;
         self.enter(State::Instantiated);
@@ -555,6 +562,7 @@ impl<M: Model> Instance<M> {
     /// exitInitializationMode: lets the model compute calculated values, then step mode.
     pub fn exit_initialization(&mut self) -> Outcome {
         self.model.exit_initialization(self.time).map_err(error)?;
+        self.initialized = true;
         self.enter(State::StepMode);
         Ok(())
     }
@@ -629,6 +637,9 @@ impl<M: Model> Instance<M> {
         if !(h.is_finite() && h > 0.0) {
             return Err(error(format!("communicationStepSize {h} must be finite and > 0")));
         }
+        if !(t + h).is_finite() {
+            return Err(error(format!("the step from {t} by {h} ends past the largest time")));
+        }
         if (t - self.time).abs() > time_tolerance(self.time, h) {
             return Err(error(format!(
                 "currentCommunicationPoint {t} is not the expected {} (end of the last step)",
@@ -653,6 +664,7 @@ impl<M: Model> Instance<M> {
         Snapshot {
             state: self.state,
             time: self.time,
+            initialized: self.initialized,
             model: self.model.clone(),
         }
     }
@@ -699,13 +711,29 @@ impl<M: Model> Instance<M> {
     pub fn restore(&mut self, s: &Snapshot<M>) {
         self.model = s.model.clone();
         self.time = s.time;
+        self.initialized = s.initialized;
         self.enter(s.state);
     }
 
-    /// Serializes a snapshot: magic, format, model tag, state, time, model bytes.
+    /// Serializes a snapshot: magic, format, model tag, state, time, whether the model is
+    /// initialized, model bytes. An initialized model writes itself ([`Model::save`]); one that
+    /// is not (saved before exitInitializationMode, or after it failed) is only its start values
+    /// and what the host set, so the values of the variables settable in Instantiated are
+    /// written instead: the model's own `load` may rightly refuse parameters that do not make
+    /// a model yet, and they must come back as they were.
     pub fn serialize(&self, s: &Snapshot<M>) -> Vec<u8> {
         let mut model = StateWriter::new();
-        s.model.save(&mut model);
+        if s.initialized {
+            s.model.save(&mut model);
+        } else {
+            for var in settable_before_initialization::<M>() {
+                match s.model.get(var.vr) {
+                    Value::Float64(x) => model.f64(x),
+                    Value::Int32(n) | Value::Enumeration(n) => model.i32(n),
+                    Value::Boolean(b) => model.bool(b),
+                }
+            }
+        }
         let model = model.into_bytes();
         let mut w = StateWriter::new();
         w.bytes(STATE_MAGIC);
@@ -714,12 +742,15 @@ impl<M: Model> Instance<M> {
         w.u64(self.state_tag as u64);
         w.u32(u32::from(s.state as u8));
         w.f64(s.time);
+        w.bool(s.initialized);
         w.u64(model.len() as u64);
         w.bytes(&model);
         w.into_bytes()
     }
 
-    /// Parses bytes written by [`Instance::serialize`]; every field is validated.
+    /// Parses bytes written by [`Instance::serialize`]; every field is validated, and so is
+    /// every variable of the model they make: each value must be one a set could have stored
+    /// (finite, in range; see [`check_value`]), whatever the bytes said.
     pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, StateError> {
         let bad = |m: &str| StateError(format!("serialized state: {m}"));
         let mut r = StateReader::new(bytes);
@@ -738,16 +769,58 @@ impl<M: Model> Instance<M> {
             .and_then(State::from_saved)
             .ok_or_else(|| bad("invalid FMI state"))?;
         let time = r.f64()?;
+        let initialized = r.bool()?;
         let len = r.u64()?;
         if usize::try_from(len).ok() != Some(r.remaining()) {
             return Err(bad("model data length does not match"));
         }
         let model_bytes = r.take(r.remaining())?;
         let mut mr = StateReader::new(model_bytes);
-        let model = M::load(&mut mr)?;
+        let checked = |var: &Variable, value: Value| match check_value(var, value) {
+            Ok(()) if value.fits(var.ty) => Ok(value),
+            Ok(()) => Err(bad(&format!(
+                "variable {} (vr {}): {value:?} is not a {}",
+                var.name,
+                var.vr,
+                var.ty.name()
+            ))),
+            Err(Failure::Discard(m) | Failure::Error(m)) => Err(bad(&m)),
+        };
+        let model = if initialized {
+            let model = M::load(&mut mr)?;
+            for var in M::VARIABLES.iter().filter(|v| v.causality != Causality::Independent) {
+                checked(var, model.get(var.vr))?;
+            }
+            model
+        } else {
+            let mut model = M::default();
+            for var in settable_before_initialization::<M>() {
+                let value = match var.ty {
+                    VarType::Float64 => Value::Float64(mr.f64()?),
+                    VarType::Int32 => Value::Int32(mr.i32()?),
+                    VarType::Enumeration(_) => Value::Enumeration(mr.i32()?),
+                    VarType::Boolean => Value::Boolean(mr.bool()?),
+                };
+                model.set(var.vr, checked(var, value)?);
+            }
+            model
+        };
         mr.finish()?;
-        Ok(Snapshot { state, time, model })
+        Ok(Snapshot {
+            state,
+            time,
+            initialized,
+            model,
+        })
     }
+}
+
+/// The variables that make an uninitialized model (see [`Instance::serialize`]): those the
+/// host may set in Instantiated, in table order.
+fn settable_before_initialization<M: Model>() -> impl Iterator<Item = &'static Variable> {
+    M::VARIABLES
+        .iter()
+        .filter(|v| crate::state::may_set(v, State::Instantiated).is_ok())
 }
 
 /// Everything [`call`] needs to know about the entry point.

@@ -1896,3 +1896,149 @@ fn fuzzed_call_sequences_never_crash_and_always_recover() {
     );
     assert!(failures > calls, "the fuzzer must hit errors, not only the happy path");
 }
+
+// ---------------------------------------------------------------- found by the C-API fuzzer
+
+/// The bytes of FMU state `s` of FMI 3.0 instance `i`.
+///
+/// # Safety
+/// `i` is a live instance and `s` one of its states.
+unsafe fn serialized3(i: fmi3Instance, s: fmi3FMUState) -> Vec<u8> {
+    let mut size = 0;
+    // SAFETY: forwarded contract; the buffer is `size` bytes long.
+    unsafe {
+        assert_eq!(fmi3SerializedFMUStateSize(i, s, &mut size), fmi3Status_fmi3OK);
+        let mut bytes = vec![0u8; size];
+        assert_eq!(fmi3SerializeFMUState(i, s, bytes.as_mut_ptr(), size), fmi3Status_fmi3OK);
+        bytes
+    }
+}
+
+/// Parameters that are each in range but do not make a model (drag law 2 needs k > 0, which
+/// `exit_initialization` and the model's `load` check): a state saved before initialization,
+/// or after initialization failed, comes back from its bytes as it was, and the error stays
+/// where it belongs, at exitInitializationMode.
+#[test]
+fn uninitialized_states_round_trip_through_their_bytes() {
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: the test calls the FMU as a host must: valid pointers and counts, live
+    // instances and FMU states of this library, one thread per instance.
+    unsafe {
+        assert_eq!(fmi3SetInt64(i, &VR_DRAG, 1, &2, 1), fmi3Status_fmi3OK);
+        assert_eq!(fmi3SetFloat64(i, &VR_K, 1, &0.0, 1), fmi3Status_fmi3OK);
+        let mut before: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut before), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3Error);
+        assert_eq!(last3(&log), "fmi3ExitInitializationMode: drag law needs k > 0");
+        let mut failed: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut failed), fmi3Status_fmi3OK);
+        for s in [before, failed] {
+            let bytes = serialized3(i, s);
+            let mut back: fmi3FMUState = null_mut();
+            assert_eq!(
+                fmi3DeserializeFMUState(i, bytes.as_ptr(), bytes.len(), &mut back),
+                fmi3Status_fmi3OK,
+                "{}",
+                last3(&log)
+            );
+            assert_eq!(serialized3(i, back), bytes);
+            assert_eq!(fmi3SetFMUState(i, back), fmi3Status_fmi3OK);
+            let mut drag = 0i64;
+            assert_eq!(fmi3GetInt64(i, &VR_DRAG, 1, &mut drag, 1), fmi3Status_fmi3OK);
+            assert_eq!(drag, 2);
+            assert_eq!(fmi3FreeFMUState(i, &mut back), fmi3Status_fmi3OK);
+        }
+        // restored before initialization: initialization fails again, as it should
+        assert_eq!(fmi3SetFMUState(i, before), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3Error);
+        fmi3FreeInstance(i);
+    }
+}
+
+/// A serialized state whose bytes were altered to hold a value no set could have stored (a
+/// parameter out of its range) is refused, although the model's own `load` does not check it.
+#[test]
+fn a_loaded_state_holds_only_values_a_set_could_store() {
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi3SetFloat64(i, &VR_MASS, 1, &2.5, 1), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+        let mut s: fmi3FMUState = null_mut();
+        assert_eq!(fmi3GetFMUState(i, &mut s), fmi3Status_fmi3OK);
+        let mut bytes = serialized3(i, s);
+        let at = bytes
+            .windows(8)
+            .position(|w| w == 2.5f64.to_le_bytes())
+            .expect("the mass in the state");
+        bytes[at..at + 8].copy_from_slice(&1e6f64.to_le_bytes());
+        let mut back: fmi3FMUState = null_mut();
+        assert_eq!(
+            fmi3DeserializeFMUState(i, bytes.as_ptr(), bytes.len(), &mut back),
+            fmi3Status_fmi3Error
+        );
+        assert_eq!(
+            last3(&log),
+            "fmi3DeserializeFMUState: serialized state: variable mass (vr 4): value 1000000 is outside the range [0.1, 100]"
+        );
+        fmi3FreeInstance(i);
+    }
+}
+
+/// A step whose end is past the largest float is refused, so time never becomes infinite; and
+/// the example model fails a step that would overflow, keeping its state.
+#[test]
+fn steps_that_overflow_are_errors() {
+    let log = Log3::default();
+    let i = new3(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 1e308, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 1e308, 1e308), fmi3Status_fmi3Error);
+        assert!(last3(&log).ends_with("ends past the largest time"), "{}", last3(&log));
+        fmi3FreeInstance(i);
+    }
+    let i = new3(&log, false);
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(fmi3SetFloat64(i, &VR_MASS, 1, &0.1, 1), fmi3Status_fmi3OK);
+        assert_eq!(
+            fmi3EnterInitializationMode(i, false, 0.0, 0.0, false, 0.0),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(fmi3ExitInitializationMode(i), fmi3Status_fmi3OK);
+        assert_eq!(fmi3SetFloat64(i, &VR_THRUST, 1, &f64::MAX, 1), fmi3Status_fmi3OK);
+        assert_eq!(step3(i, 0.0, 0.01), fmi3Status_fmi3Error);
+        assert!(
+            last3(&log).starts_with("fmi3DoStep: the step overflows"),
+            "{}",
+            last3(&log)
+        );
+        let mut hv = [0.0; 2];
+        let vrs = [VR_H, VR_V];
+        assert_eq!(
+            fmi3GetFloat64(i, vrs.as_ptr(), 2, hv.as_mut_ptr(), 2),
+            fmi3Status_fmi3OK
+        );
+        assert_eq!(hv, [10.0, 0.0]);
+        fmi3FreeInstance(i);
+    }
+}

@@ -169,8 +169,8 @@ impl Model for FallingMass {
         if self.thrust < 0.0 {
             return Err(format!("negative thrust {}", self.thrust));
         }
-        self.steps += 1;
         if !self.enabled || self.landed {
+            self.steps += 1;
             return Ok(());
         }
         let drag = match self.drag {
@@ -179,8 +179,16 @@ impl Model for FallingMass {
             _ => 0.0,
         };
         let a = (self.thrust + drag) / self.mass - self.g;
-        self.v += a * h;
-        self.h += self.v * h;
+        let v = self.v + a * h;
+        let height = self.h + v * h;
+        // Legal but huge inputs and steps overflow: fail and keep the state, never store an
+        // infinity (the fuzzer checks that every value read is finite).
+        if !(v.is_finite() && height.is_finite()) {
+            return Err(format!("the step overflows: v = {v}, h = {height}"));
+        }
+        self.steps += 1;
+        self.v = v;
+        self.h = height;
         if self.h <= 0.0 {
             self.h = 0.0;
             self.v = 0.0;
@@ -215,6 +223,11 @@ impl Model for FallingMass {
         };
         if !(1..=3).contains(&m.drag) {
             return Err(StateError(format!("drag law {} out of range", m.drag)));
+        }
+        // The layer calls `load` only for initialized models: refuse what
+        // `exit_initialization` refuses, as a real model does.
+        if m.drag != 1 && m.k == 0.0 {
+            return Err(StateError("drag law needs k > 0".into()));
         }
         Ok(m)
     }
