@@ -166,8 +166,21 @@ impl Model for QuadrotorPlant {
         Ok(())
     }
 
+    /// Steps a copy of the plant and keeps it only if every output is finite: a step long
+    /// enough to overflow (any finite `h` is legal) fails and leaves the model as it was, so
+    /// that no infinity is ever read or saved.
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), String> {
-        self.out = self.plant.step(self.thrust_cmd, h).map_err(|e| e.to_string())?;
+        let mut plant = self.plant.clone();
+        let out = plant.step(self.thrust_cmd, h).map_err(|e| e.to_string())?;
+        let o = &out;
+        if ![o.z, o.vz, o.az, o.thrust, o.omega, o.power, o.energy, o.touchdown_speed]
+            .iter()
+            .all(|x| x.is_finite())
+        {
+            return Err(format!("the step of {h} s overflows: {out:?}"));
+        }
+        self.plant = plant;
+        self.out = out;
         Ok(())
     }
 
@@ -218,5 +231,31 @@ impl Model for QuadrotorPlant {
             out: plant.output(),
             plant,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the C-API fuzzer: a legal but huge step (any finite h > 0 is legal) made the
+    /// altitude and the energy infinite, and the model kept them, so that they were read and
+    /// its saved state no longer loaded.
+    #[test]
+    fn a_step_that_overflows_fails_and_keeps_the_state() {
+        let mut m = QuadrotorPlant::default();
+        m.set(vr::THRUST_CMD, Value::Float64(f64::MAX));
+        m.exit_initialization(0.0).unwrap();
+        let before = m.clone();
+        let err = m.do_step(0.0, 1e300).unwrap_err();
+        assert!(err.contains("overflows"), "{err}");
+        for v in QuadrotorPlant::VARIABLES
+            .iter()
+            .filter(|v| v.causality != C::Independent)
+        {
+            assert_eq!(m.get(v.vr), before.get(v.vr), "{}", v.name);
+        }
+        m.do_step(0.0, 0.005).unwrap();
+        assert!(m.get(vr::Z) != before.get(vr::Z));
     }
 }
