@@ -22,6 +22,8 @@ pub mod common;
 mod export;
 pub mod fmi2;
 pub mod fmi3;
+#[cfg(feature = "fuzz")]
+pub mod fuzz;
 pub mod instance;
 pub mod model;
 pub mod serialize;
