@@ -176,6 +176,16 @@ fn first_vr(junk: &Junk) -> u32 {
     junk.vrs.items().first().copied().unwrap_or(junk.kind as u32)
 }
 
+/// Methods that pass their arguments to the C function unchanged.
+macro_rules! forward {
+    ($($method:ident => $function:ident ($($arg:ident : $ty:ty),*) $(-> $ret:ty)?;)*) => {$(
+        unsafe fn $method(api: &Api, $($arg: $ty),*) $(-> $ret)? {
+            // SAFETY: see the module documentation.
+            unsafe { (api.f().$function)($($arg),*) }
+        }
+    )*};
+}
+
 /// FMI 2.0.
 pub(super) struct Fmi2;
 
@@ -240,11 +250,6 @@ impl Version for Fmi2 {
         unsafe { (api.f().fmi2Instantiate)(name, fmu_type, token, null(), functions, 0, i32::from(how.logging_on)) }
     }
 
-    unsafe fn free_instance(api: &Api, c: *mut c_void) {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2FreeInstance)(c) }
-    }
-
     unsafe fn set_debug_logging(api: &Api, c: *mut c_void, on: bool, n: usize, names: *const *const c_char) -> u32 {
         // SAFETY: see the module documentation.
         unsafe { (api.f().fmi2SetDebugLogging)(c, i32::from(on), n, names) }
@@ -260,21 +265,6 @@ impl Version for Fmi2 {
             }
             (api.f().fmi2EnterInitializationMode)(c)
         }
-    }
-
-    unsafe fn exit_initialization(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2ExitInitializationMode)(c) }
-    }
-
-    unsafe fn terminate(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2Terminate)(c) }
-    }
-
-    unsafe fn reset(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2Reset)(c) }
     }
 
     unsafe fn do_step(api: &Api, c: *mut c_void, t: f64, h: f64, _null_outputs: bool) -> u32 {
@@ -322,34 +312,18 @@ impl Version for Fmi2 {
         unsafe { (api.f().fmi2SetBoolean)(c, vr, nvr, x) }
     }
 
-    unsafe fn get_fmu_state(api: &Api, c: *mut c_void, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2GetFMUstate)(c, s) }
-    }
-
-    unsafe fn set_fmu_state(api: &Api, c: *mut c_void, s: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SetFMUstate)(c, s) }
-    }
-
-    unsafe fn free_fmu_state(api: &Api, c: *mut c_void, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2FreeFMUstate)(c, s) }
-    }
-
-    unsafe fn serialized_size(api: &Api, c: *mut c_void, s: *mut c_void, size: *mut usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SerializedFMUstateSize)(c, s, size) }
-    }
-
-    unsafe fn serialize(api: &Api, c: *mut c_void, s: *mut c_void, b: *mut fmi2Byte, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SerializeFMUstate)(c, s, b, n) }
-    }
-
-    unsafe fn deserialize(api: &Api, c: *mut c_void, b: *const fmi2Byte, n: usize, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2DeSerializeFMUstate)(c, b, n, s) }
+    forward! {
+        free_instance => fmi2FreeInstance(c: *mut c_void);
+        exit_initialization => fmi2ExitInitializationMode(c: *mut c_void) -> u32;
+        terminate => fmi2Terminate(c: *mut c_void) -> u32;
+        reset => fmi2Reset(c: *mut c_void) -> u32;
+        get_fmu_state => fmi2GetFMUstate(c: *mut c_void, s: *mut *mut c_void) -> u32;
+        set_fmu_state => fmi2SetFMUstate(c: *mut c_void, s: *mut c_void) -> u32;
+        free_fmu_state => fmi2FreeFMUstate(c: *mut c_void, s: *mut *mut c_void) -> u32;
+        serialized_size => fmi2SerializedFMUstateSize(c: *mut c_void, s: *mut c_void, size: *mut usize) -> u32;
+        serialize => fmi2SerializeFMUstate(c: *mut c_void, s: *mut c_void, b: *mut fmi2Byte, n: usize) -> u32;
+        deserialize => fmi2DeSerializeFMUstate(c: *mut c_void, b: *const fmi2Byte, n: usize, s: *mut *mut c_void)
+            -> u32;
     }
 
     unsafe fn other(api: &Api, c: *mut c_void, which: usize, junk: &Junk) -> u32 {
@@ -485,36 +459,11 @@ impl Version for Fmi3 {
         }
     }
 
-    unsafe fn free_instance(api: &Api, c: *mut c_void) {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3FreeInstance)(c) }
-    }
-
-    unsafe fn set_debug_logging(api: &Api, c: *mut c_void, on: bool, n: usize, names: *const *const c_char) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SetDebugLogging)(c, on, n, names) }
-    }
-
     unsafe fn enter_initialization(api: &Api, c: *mut c_void, e: Experiment) -> u32 {
         // SAFETY: see the module documentation.
         unsafe {
             (api.f().fmi3EnterInitializationMode)(c, false, 0.0, e.start, e.stop.is_some(), e.stop.unwrap_or(0.0))
         }
-    }
-
-    unsafe fn exit_initialization(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3ExitInitializationMode)(c) }
-    }
-
-    unsafe fn terminate(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3Terminate)(c) }
-    }
-
-    unsafe fn reset(api: &Api, c: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3Reset)(c) }
     }
 
     unsafe fn do_step(api: &Api, c: *mut c_void, t: f64, h: f64, null_outputs: bool) -> u32 {
@@ -535,39 +484,9 @@ impl Version for Fmi3 {
         }
     }
 
-    unsafe fn get_float64(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut f64, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3GetFloat64)(c, vr, nvr, x, n) }
-    }
-
-    unsafe fn get_int32(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i32, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3GetInt32)(c, vr, nvr, x, n) }
-    }
-
-    unsafe fn get_enum(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i64, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3GetInt64)(c, vr, nvr, x, n) }
-    }
-
     unsafe fn get_boolean(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut u8, n: usize) -> u32 {
         // SAFETY: see the module documentation; the FMU writes the booleans as bytes 0 and 1.
         unsafe { (api.f().fmi3GetBoolean)(c, vr, nvr, x.cast(), n) }
-    }
-
-    unsafe fn set_float64(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const f64, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SetFloat64)(c, vr, nvr, x, n) }
-    }
-
-    unsafe fn set_int32(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const i32, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SetInt32)(c, vr, nvr, x, n) }
-    }
-
-    unsafe fn set_enum(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const i64, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SetInt64)(c, vr, nvr, x, n) }
     }
 
     unsafe fn set_boolean(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const u8, n: usize) -> u32 {
@@ -575,34 +494,25 @@ impl Version for Fmi3 {
         unsafe { (api.f().fmi3SetBoolean)(c, vr, nvr, x.cast(), n) }
     }
 
-    unsafe fn get_fmu_state(api: &Api, c: *mut c_void, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3GetFMUState)(c, s) }
-    }
-
-    unsafe fn set_fmu_state(api: &Api, c: *mut c_void, s: *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SetFMUState)(c, s) }
-    }
-
-    unsafe fn free_fmu_state(api: &Api, c: *mut c_void, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3FreeFMUState)(c, s) }
-    }
-
-    unsafe fn serialized_size(api: &Api, c: *mut c_void, s: *mut c_void, size: *mut usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SerializedFMUStateSize)(c, s, size) }
-    }
-
-    unsafe fn serialize(api: &Api, c: *mut c_void, s: *mut c_void, b: *mut u8, n: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3SerializeFMUState)(c, s, b, n) }
-    }
-
-    unsafe fn deserialize(api: &Api, c: *mut c_void, b: *const u8, n: usize, s: *mut *mut c_void) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi3DeserializeFMUState)(c, b, n, s) }
+    forward! {
+        free_instance => fmi3FreeInstance(c: *mut c_void);
+        set_debug_logging => fmi3SetDebugLogging(c: *mut c_void, on: bool, n: usize, names: *const *const c_char)
+            -> u32;
+        exit_initialization => fmi3ExitInitializationMode(c: *mut c_void) -> u32;
+        terminate => fmi3Terminate(c: *mut c_void) -> u32;
+        reset => fmi3Reset(c: *mut c_void) -> u32;
+        get_float64 => fmi3GetFloat64(c: *mut c_void, vr: *const u32, nvr: usize, x: *mut f64, n: usize) -> u32;
+        get_int32 => fmi3GetInt32(c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i32, n: usize) -> u32;
+        get_enum => fmi3GetInt64(c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i64, n: usize) -> u32;
+        set_float64 => fmi3SetFloat64(c: *mut c_void, vr: *const u32, nvr: usize, x: *const f64, n: usize) -> u32;
+        set_int32 => fmi3SetInt32(c: *mut c_void, vr: *const u32, nvr: usize, x: *const i32, n: usize) -> u32;
+        set_enum => fmi3SetInt64(c: *mut c_void, vr: *const u32, nvr: usize, x: *const i64, n: usize) -> u32;
+        get_fmu_state => fmi3GetFMUState(c: *mut c_void, s: *mut *mut c_void) -> u32;
+        set_fmu_state => fmi3SetFMUState(c: *mut c_void, s: *mut c_void) -> u32;
+        free_fmu_state => fmi3FreeFMUState(c: *mut c_void, s: *mut *mut c_void) -> u32;
+        serialized_size => fmi3SerializedFMUStateSize(c: *mut c_void, s: *mut c_void, size: *mut usize) -> u32;
+        serialize => fmi3SerializeFMUState(c: *mut c_void, s: *mut c_void, b: *mut u8, n: usize) -> u32;
+        deserialize => fmi3DeserializeFMUState(c: *mut c_void, b: *const u8, n: usize, s: *mut *mut c_void) -> u32;
     }
 
     unsafe fn other(api: &Api, c: *mut c_void, which: usize, junk: &Junk) -> u32 {
