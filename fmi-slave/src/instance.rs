@@ -770,6 +770,15 @@ impl<M: Model> Instance<M> {
             .ok_or_else(|| bad("invalid FMI state"))?;
         let time = r.f64()?;
         let initialized = r.bool()?;
+        // Step mode follows a successful initialization, the states before it precede one.
+        let consistent = match state {
+            State::Instantiated | State::InitializationMode => !initialized,
+            State::StepMode => initialized,
+            _ => true,
+        };
+        if !consistent {
+            return Err(bad("the FMI state and the model's initialization disagree"));
+        }
         let len = r.u64()?;
         if usize::try_from(len).ok() != Some(r.remaining()) {
             return Err(bad("model data length does not match"));

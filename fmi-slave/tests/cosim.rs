@@ -1638,7 +1638,9 @@ fn uninitialized_states_round_trip_through_their_bytes() {
 }
 
 /// A serialized state whose bytes were altered to hold a value no set could have stored (a
-/// parameter out of its range) is refused, although the model's own `load` does not check it.
+/// parameter out of its range) is refused, although the model's own `load` does not check it;
+/// so is one whose FMI state says it was saved before initialization while its model was
+/// initialized.
 #[test]
 fn a_loaded_state_holds_only_values_a_set_could_store() {
     let log = Log3::default();
@@ -1667,6 +1669,19 @@ fn a_loaded_state_holds_only_values_a_set_could_store() {
         assert_eq!(
             last3(&log),
             "fmi3DeserializeFMUState: serialized state: variable mass (vr 4): value 1000000 is outside the range [0.1, 100]"
+        );
+        assert_eq!(fmi3Reset(i), fmi3Status_fmi3OK);
+        // the FMI state (after magic, format and model tag) from StepMode (4) to Instantiated (1)
+        let mut bytes = serialized3(i, s);
+        assert_eq!(bytes[28..32], 4u32.to_le_bytes());
+        bytes[28..32].copy_from_slice(&1u32.to_le_bytes());
+        assert_eq!(
+            fmi3DeserializeFMUState(i, bytes.as_ptr(), bytes.len(), &mut back),
+            fmi3Status_fmi3Error
+        );
+        assert_eq!(
+            last3(&log),
+            "fmi3DeserializeFMUState: serialized state: the FMI state and the model's initialization disagree"
         );
         fmi3FreeInstance(i);
     }
