@@ -186,6 +186,17 @@ macro_rules! forward {
     )*};
 }
 
+/// FMI 2.0's get and set functions, which have no nValues (the values are as many as the value
+/// references).
+macro_rules! without_n_values {
+    ($($method:ident => $function:ident ($values:ty);)*) => {$(
+        unsafe fn $method(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: $values, _: usize) -> u32 {
+            // SAFETY: see the module documentation.
+            unsafe { (api.f().$function)(c, vr, nvr, x) }
+        }
+    )*};
+}
+
 /// FMI 2.0.
 pub(super) struct Fmi2;
 
@@ -272,44 +283,15 @@ impl Version for Fmi2 {
         unsafe { (api.f().fmi2DoStep)(c, t, h, 1) }
     }
 
-    unsafe fn get_float64(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut f64, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2GetReal)(c, vr, nvr, x) }
-    }
-
-    unsafe fn get_int32(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i32, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2GetInteger)(c, vr, nvr, x) }
-    }
-
-    unsafe fn get_enum(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i32, n: usize) -> u32 {
-        // SAFETY: forwarded contract.
-        unsafe { Self::get_int32(api, c, vr, nvr, x, n) }
-    }
-
-    unsafe fn get_boolean(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *mut i32, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2GetBoolean)(c, vr, nvr, x) }
-    }
-
-    unsafe fn set_float64(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const f64, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SetReal)(c, vr, nvr, x) }
-    }
-
-    unsafe fn set_int32(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const i32, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SetInteger)(c, vr, nvr, x) }
-    }
-
-    unsafe fn set_enum(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const i32, n: usize) -> u32 {
-        // SAFETY: forwarded contract.
-        unsafe { Self::set_int32(api, c, vr, nvr, x, n) }
-    }
-
-    unsafe fn set_boolean(api: &Api, c: *mut c_void, vr: *const u32, nvr: usize, x: *const i32, _: usize) -> u32 {
-        // SAFETY: see the module documentation.
-        unsafe { (api.f().fmi2SetBoolean)(c, vr, nvr, x) }
+    without_n_values! {
+        get_float64 => fmi2GetReal(*mut f64);
+        get_int32 => fmi2GetInteger(*mut i32);
+        get_enum => fmi2GetInteger(*mut i32);
+        get_boolean => fmi2GetBoolean(*mut i32);
+        set_float64 => fmi2SetReal(*const f64);
+        set_int32 => fmi2SetInteger(*const i32);
+        set_enum => fmi2SetInteger(*const i32);
+        set_boolean => fmi2SetBoolean(*const i32);
     }
 
     forward! {
