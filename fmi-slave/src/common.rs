@@ -17,6 +17,7 @@ use crate::state::{Rule, State};
 ///
 /// # Safety
 /// `p` is NULL or valid for `n` reads.
+#[inline]
 pub unsafe fn input<'a, T>(p: *const T, n: usize, what: &str) -> Outcome<&'a [T]> {
     if n == 0 {
         Ok(&[])
@@ -32,6 +33,7 @@ pub unsafe fn input<'a, T>(p: *const T, n: usize, what: &str) -> Outcome<&'a [T]
 ///
 /// # Safety
 /// `p` is NULL or valid for `n` writes and not aliased.
+#[inline]
 pub unsafe fn output<'a, T>(p: *mut T, n: usize, what: &str) -> Outcome<&'a mut [T]> {
     if n == 0 {
         Ok(&mut [])
@@ -47,6 +49,7 @@ pub unsafe fn output<'a, T>(p: *mut T, n: usize, what: &str) -> Outcome<&'a mut 
 ///
 /// # Safety
 /// `p` is NULL or valid for one write.
+#[inline]
 pub unsafe fn out_one<'a, T>(p: *mut T, what: &str) -> Outcome<&'a mut T> {
     // SAFETY: `as_mut` only dereferences a non-NULL pointer, valid by contract.
     unsafe { p.as_mut() }.ok_or_else(|| error(format!("{what} is NULL")))
@@ -62,6 +65,7 @@ pub unsafe fn c_str<'a>(p: *const c_char) -> Option<&'a CStr> {
 }
 
 /// Checks that nValues equals nValueReferences (all our variables are scalars).
+#[inline]
 fn scalar_count(nvr: usize, n_values: usize) -> Outcome {
     if nvr == n_values {
         Ok(())
@@ -76,6 +80,7 @@ fn scalar_count(nvr: usize, n_values: usize) -> Outcome {
 ///
 /// # Safety
 /// See the module documentation.
+#[inline]
 pub unsafe fn simple<M: Model>(c: *mut c_void, rule: &Rule, body: impl FnOnce(&mut Instance<M>) -> Outcome) -> Status {
     // SAFETY: forwarded contract.
     unsafe {
@@ -127,6 +132,7 @@ pub unsafe fn set_debug_logging<M: Model>(
 ///
 /// # Safety
 /// See the module documentation.
+#[inline]
 pub unsafe fn get<M: Model, A: Access>(
     c: *mut c_void,
     rule: &Rule,
@@ -151,6 +157,7 @@ pub unsafe fn get<M: Model, A: Access>(
 ///
 /// # Safety
 /// See the module documentation.
+#[inline]
 pub unsafe fn set<M: Model, A: Access>(
     c: *mut c_void,
     rule: &Rule,

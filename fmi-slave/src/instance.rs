@@ -8,9 +8,10 @@ use std::ffi::{c_void, CStr, CString};
 use std::fmt;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
+use crate::lookup::Lookup;
 use crate::model::{Causality, Model, Value, VarType, Variable};
 use crate::serialize::{StateError, StateReader, StateWriter};
-use crate::state::{Rule, State};
+use crate::state::{Rule, State, StateSet};
 use crate::sys::{fmi2, fmi3};
 use crate::token::fnv1a_128;
 use crate::xml::{instantiation_token, FmiVersion};
@@ -200,26 +201,41 @@ const STATE_MAGIC: &[u8; 8] = b"FMISLAVE";
 const STATE_FORMAT: u32 = 1;
 
 /// Tolerance when comparing a communication point with the expected one.
+#[inline]
 fn time_tolerance(expected: f64, h: f64) -> f64 {
     1e-9 * expected.abs().max(h)
 }
 
-fn find<M: Model>(vr: u32) -> Outcome<&'static Variable> {
-    M::VARIABLES
-        .iter()
-        .find(|v| v.vr == vr)
-        .ok_or_else(|| error(format!("unknown value reference {vr}")))
+/// The variable with value reference `vr` and the states it may be set in ([`Lookup`]).
+#[inline]
+fn find<M: Model>(vr: u32) -> Outcome<(&'static Variable, StateSet)> {
+    Lookup::<M>::find(vr).ok_or_else(|| unknown(vr))
 }
 
+#[cold]
+fn unknown(vr: u32) -> Failure {
+    error(format!("unknown value reference {vr}"))
+}
+
+#[cold]
 fn not_of_type(v: &Variable, ty: &str) -> Failure {
     error(format!("variable {} (vr {}) is not of type {ty}", v.name, v.vr))
+}
+
+#[cold]
+fn wrong_type(var: &Variable, value: Value) -> Failure {
+    error(format!(
+        "model returned {value:?} for variable {} of type {}",
+        var.name,
+        var.ty.name()
+    ))
 }
 
 /// Fails for every value reference: the model has no variables of type `ty` (clocks,
 /// strings, binaries, the integer types other than Int32 / enumerations, Float32).
 pub fn reject_type<M: Model>(vrs: &[u32], ty: &str) -> Outcome {
     match vrs.first() {
-        Some(&vr) => Err(not_of_type(find::<M>(vr)?, ty)),
+        Some(&vr) => Err(not_of_type(find::<M>(vr)?.0, ty)),
         None => Ok(()),
     }
 }
@@ -244,15 +260,18 @@ pub struct Float64;
 impl Access for Float64 {
     type C = f64;
     const TYPE: &'static str = "Float64";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         ty == VarType::Float64
     }
+    #[inline]
     fn to_c(v: Value) -> Option<f64> {
         match v {
             Value::Float64(x) => Some(x),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: f64, _: VarType) -> Result<Value, String> {
         Ok(Value::Float64(c))
     }
@@ -263,15 +282,18 @@ pub struct Fmi2Integer;
 impl Access for Fmi2Integer {
     type C = fmi2::fmi2Integer;
     const TYPE: &'static str = "Integer";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         matches!(ty, VarType::Int32 | VarType::Enumeration(_))
     }
+    #[inline]
     fn to_c(v: Value) -> Option<i32> {
         match v {
             Value::Int32(i) | Value::Enumeration(i) => Some(i),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: i32, ty: VarType) -> Result<Value, String> {
         Ok(match ty {
             VarType::Enumeration(_) => Value::Enumeration(c),
@@ -285,15 +307,18 @@ pub struct Fmi2Boolean;
 impl Access for Fmi2Boolean {
     type C = fmi2::fmi2Boolean;
     const TYPE: &'static str = "Boolean";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         ty == VarType::Boolean
     }
+    #[inline]
     fn to_c(v: Value) -> Option<i32> {
         match v {
             Value::Boolean(b) => Some(i32::from(b)),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: i32, _: VarType) -> Result<Value, String> {
         Ok(Value::Boolean(c != 0))
     }
@@ -304,15 +329,18 @@ pub struct Fmi3Int32;
 impl Access for Fmi3Int32 {
     type C = i32;
     const TYPE: &'static str = "Int32";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         ty == VarType::Int32
     }
+    #[inline]
     fn to_c(v: Value) -> Option<i32> {
         match v {
             Value::Int32(i) => Some(i),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: i32, _: VarType) -> Result<Value, String> {
         Ok(Value::Int32(c))
     }
@@ -323,15 +351,18 @@ pub struct Fmi3Int64;
 impl Access for Fmi3Int64 {
     type C = i64;
     const TYPE: &'static str = "Int64";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         matches!(ty, VarType::Enumeration(_))
     }
+    #[inline]
     fn to_c(v: Value) -> Option<i64> {
         match v {
             Value::Enumeration(i) => Some(i64::from(i)),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: i64, _: VarType) -> Result<Value, String> {
         i32::try_from(c)
             .map(Value::Enumeration)
@@ -346,15 +377,18 @@ pub struct Fmi3Boolean;
 impl Access for Fmi3Boolean {
     type C = u8;
     const TYPE: &'static str = "Boolean";
+    #[inline]
     fn accepts(ty: VarType) -> bool {
         ty == VarType::Boolean
     }
+    #[inline]
     fn to_c(v: Value) -> Option<u8> {
         match v {
             Value::Boolean(b) => Some(u8::from(b)),
             _ => None,
         }
     }
+    #[inline]
     fn from_c(c: u8, _: VarType) -> Result<Value, String> {
         Ok(Value::Boolean(c != 0))
     }
@@ -366,7 +400,32 @@ impl Access for Fmi3Boolean {
 /// min/max violation" as the example for fmi3Discard, and FMI 2.0 (TypeDefinitions, min/max) says "On a fixed or
 /// tunable parameter fmi2Status = fmi2Discard is returned" and for an input "the FMU
 /// decides"; we answer Discard for both.
+#[inline]
 fn check_value(var: &Variable, value: Value) -> Outcome {
+    let x = match value {
+        Value::Float64(x) => x,
+        Value::Int32(i) | Value::Enumeration(i) => f64::from(i),
+        Value::Boolean(_) => return Ok(()),
+    };
+    // What the checks below accept, in three comparisons: finite, within min/max, and an item
+    // of its enumeration (whose `bounds` lie within 1..=n unless min/max say otherwise, so the
+    // item test is made separately).
+    let (min, max) = var.bounds();
+    let in_bounds = x.is_finite() && min.is_none_or(|lo| x >= lo) && max.is_none_or(|hi| x <= hi);
+    let item = match var.ty {
+        VarType::Enumeration(e) => x >= 1.0 && x <= e.items.len() as f64,
+        _ => true,
+    };
+    if in_bounds && item {
+        Ok(())
+    } else {
+        refuse_value(var, value)
+    }
+}
+
+/// The failure [`check_value`] answers for a value it does not accept (Ok if there is none).
+#[cold]
+fn refuse_value(var: &Variable, value: Value) -> Outcome {
     let x = match value {
         Value::Float64(x) => x,
         Value::Int32(i) | Value::Enumeration(i) => f64::from(i),
@@ -457,6 +516,7 @@ impl<M: Model> Instance<M> {
         }))
     }
 
+    #[inline]
     fn enabled(&self, category: usize) -> bool {
         self.categories & (1 << category) != 0
     }
@@ -563,6 +623,7 @@ impl<M: Model> Instance<M> {
     /// on a scratch copy, so initial unknowns are right before exitInitializationMode. In
     /// Instantiated (FMI 3.0 only) the same is tried, and when the parameters do not (yet)
     /// make a valid model the stored values are returned: start values are always readable.
+    #[inline]
     pub fn get<A: Access>(&self, vrs: &[u32], out: &mut [A::C]) -> Outcome {
         let scratch;
         let model = match self.state {
@@ -580,7 +641,7 @@ impl<M: Model> Instance<M> {
             _ => &self.model,
         };
         for (&vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let var = find::<M>(vr)?;
+            let (var, _) = find::<M>(vr)?;
             if !A::accepts(var.ty) {
                 return Err(not_of_type(var, A::TYPE));
             }
@@ -589,32 +650,32 @@ impl<M: Model> Instance<M> {
             } else {
                 model.get(vr)
             };
-            *slot = A::to_c(value).filter(|_| value.fits(var.ty)).ok_or_else(|| {
-                error(format!(
-                    "model returned {value:?} for variable {} of type {}",
-                    var.name,
-                    var.ty.name()
-                ))
-            })?;
+            *slot = A::to_c(value)
+                .filter(|_| value.fits(var.ty))
+                .ok_or_else(|| wrong_type(var, value))?;
         }
         Ok(())
     }
 
     /// Writes variables after checking every one of them (all or nothing).
+    #[inline]
     pub fn set<A: Access>(&mut self, vrs: &[u32], values: &[A::C]) -> Outcome {
         // Two passes instead of a staging buffer, so that the per-step path does not
         // allocate: check every value, then store them all (the second pass cannot fail).
         for (&vr, &c) in vrs.iter().zip(values) {
-            let var = find::<M>(vr)?;
+            let (var, settable) = find::<M>(vr)?;
             if !A::accepts(var.ty) {
                 return Err(not_of_type(var, A::TYPE));
             }
-            crate::state::may_set(var, self.state).map_err(error)?;
+            if !settable.contains(self.state) {
+                // The reason, from the rule the table was made of.
+                crate::state::may_set(var, self.state).map_err(error)?;
+            }
             let value = A::from_c(c, var.ty).map_err(|m| error(format!("variable {} (vr {vr}): {m}", var.name)))?;
             check_value(var, value)?;
         }
         for (&vr, &c) in vrs.iter().zip(values) {
-            let var = find::<M>(vr)?;
+            let (var, _) = find::<M>(vr)?;
             let value = A::from_c(c, var.ty).map_err(error)?;
             self.model.set(vr, value);
         }
@@ -622,6 +683,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// doStep: checks the communication point and step size, steps, advances time.
+    #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome {
         if !t.is_finite() {
             return Err(error(format!("currentCommunicationPoint {t} is not finite")));
@@ -813,6 +875,7 @@ unsafe fn instance_mut<'a, M: Model>(ptr: *mut c_void) -> Option<&'a mut Instanc
 /// `ptr` is NULL, an instance created by this library's instantiate function for the same
 /// model type `M`, not freed, and not used concurrently by another thread — or, as a
 /// misuse the tag catches, some other pointer to at least one readable `u64`.
+#[inline]
 pub unsafe fn call<M: Model>(
     ptr: *mut c_void,
     entry: Entry<'_>,
@@ -824,39 +887,68 @@ pub unsafe fn call<M: Model>(
     };
     let rule = entry.rule;
     let result = catch_unwind(AssertUnwindSafe(|| {
-        inst.log_if(CALLS, || format!("{}({})", rule.name, entry.args));
+        if inst.enabled(CALLS) {
+            inst.log_call(rule, entry.args);
+        }
         if inst.version != rule.version {
-            return Err(error(format!(
-                "instance was created through the FMI {} API",
-                inst.version.as_str()
-            )));
+            return Err(wrong_api(inst.version));
         }
         if !rule.allowed.contains(inst.state) {
-            return Err(error(format!("illegal call sequence in state {}", inst.state)));
+            return Err(illegal_sequence(inst.state));
         }
         body(inst)
     }));
-    let (status, category, msg) = match result {
-        Ok(Ok(())) => return Status::Ok,
-        Ok(Err(Failure::Discard(msg))) => (Status::Discard, DISCARD, msg),
-        Ok(Err(Failure::Error(msg))) => (Status::Error, ERROR, msg),
-        Err(payload) => (
-            Status::Error,
-            ERROR,
-            format!("panic: {}", panic_message(payload.as_ref())),
-        ),
-    };
-    if status == Status::Error && inst.state != State::Fatal {
-        let to = inst.error_state();
-        inst.enter(to);
+    match result {
+        Ok(Ok(())) => Status::Ok,
+        failed => inst.fail(rule, failed),
     }
-    if inst.enabled(category) {
-        // The logger itself must not unwind into the host either.
-        let _ = catch_unwind(AssertUnwindSafe(|| {
-            inst.sink.emit(status, category, &format!("{}: {msg}", rule.name))
-        }));
+}
+
+#[cold]
+fn wrong_api(version: FmiVersion) -> Failure {
+    error(format!("instance was created through the FMI {} API", version.as_str()))
+}
+
+#[cold]
+fn illegal_sequence(state: State) -> Failure {
+    error(format!("illegal call sequence in state {state}"))
+}
+
+impl<M: Model> Instance<M> {
+    /// Logs a call under `logCalls` (out of line: the per-step path only tests the bit).
+    #[cold]
+    #[inline(never)]
+    fn log_call(&self, rule: &Rule, args: fmt::Arguments<'_>) {
+        self.log_if(CALLS, || format!("{}({})", rule.name, args));
     }
-    status
+
+    /// The end of a call of [`call`] that did not succeed: its status, the move to the error
+    /// state on Error, and the log message under the status's category.
+    #[cold]
+    #[inline(never)]
+    fn fail(&mut self, rule: &Rule, result: std::thread::Result<Outcome>) -> Status {
+        let (status, category, msg) = match result {
+            Ok(Ok(())) => return Status::Ok,
+            Ok(Err(Failure::Discard(msg))) => (Status::Discard, DISCARD, msg),
+            Ok(Err(Failure::Error(msg))) => (Status::Error, ERROR, msg),
+            Err(payload) => (
+                Status::Error,
+                ERROR,
+                format!("panic: {}", panic_message(payload.as_ref())),
+            ),
+        };
+        if status == Status::Error && self.state != State::Fatal {
+            let to = self.error_state();
+            self.enter(to);
+        }
+        if self.enabled(category) {
+            // The logger itself must not unwind into the host either.
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                self.sink.emit(status, category, &format!("{}: {msg}", rule.name))
+            }));
+        }
+        status
+    }
 }
 
 /// freeInstance: frees the FMU states the instance still holds, clears the tag and drops the

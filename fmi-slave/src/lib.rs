@@ -13,7 +13,7 @@
 //!
 //! Layout, in the order of the FMI state machine:
 //! [`model`] (trait, table types), [`xml`] and [`token`] (model description),
-//! [`state`] (allowed states per function), [`instance`] (instance, logging, dispatcher),
+//! [`state`] (allowed states per function), [`lookup`] (value references), [`instance`] (instance, logging, dispatcher),
 //! [`common`], [`fmi2`], [`fmi3`] (entry point bodies), [`serialize`] (state bytes),
 //! and the macro in `export.rs`.
 
@@ -22,6 +22,7 @@ mod export;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
+pub mod lookup;
 pub mod model;
 pub mod serialize;
 pub mod state;

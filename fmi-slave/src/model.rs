@@ -149,6 +149,7 @@ pub enum Value {
 
 impl Value {
     /// Whether this value is of the variant `ty` expects.
+    #[inline]
     pub fn fits(self, ty: VarType) -> bool {
         matches!(
             (self, ty),
@@ -290,13 +291,12 @@ impl Variable {
 
     /// The effective `initial` (explicit or the standard's default); `None` for inputs and
     /// the independent variable, which have no `initial`.
-    pub fn effective_initial(&self) -> Option<Initial> {
-        match (self.causality, self.variability) {
-            (Causality::Input | Causality::Independent, _) => None,
-            _ => Some(self.initial.unwrap_or(match (self.causality, self.variability) {
-                (_, Variability::Constant) | (Causality::Parameter, _) => Initial::Exact,
-                _ => Initial::Calculated,
-            })),
+    pub const fn effective_initial(&self) -> Option<Initial> {
+        match (self.causality, self.variability, self.initial) {
+            (Causality::Input | Causality::Independent, _, _) => None,
+            (_, _, Some(explicit)) => Some(explicit),
+            (_, Variability::Constant, None) | (Causality::Parameter, _, None) => Some(Initial::Exact),
+            _ => Some(Initial::Calculated),
         }
     }
 
@@ -306,6 +306,7 @@ impl Variable {
     }
 
     /// The bounds that `set` enforces: explicit min/max, and `1..=n` for enumerations.
+    #[inline]
     pub fn bounds(&self) -> (Option<f64>, Option<f64>) {
         match self.ty {
             VarType::Enumeration(e) => (
@@ -505,6 +506,13 @@ pub fn check_table<M: Model>() -> Result<(), String> {
                 ));
             }
         }
+    }
+    if vars.len() > crate::lookup::MAX_VARIABLES {
+        problems.push(format!(
+            "{} variables: at most {} are supported",
+            vars.len(),
+            crate::lookup::MAX_VARIABLES
+        ));
     }
     let independent = vars.iter().filter(|v| v.causality == Causality::Independent).count();
     if independent != 1 {

@@ -68,7 +68,16 @@ impl fmt::Display for State {
 pub struct StateSet(u8);
 
 impl StateSet {
+    /// No state.
+    pub const EMPTY: StateSet = StateSet(0);
+
+    /// The set with `s` added.
+    pub const fn with(self, s: State) -> StateSet {
+        StateSet(self.0 | s as u8)
+    }
+
     /// Whether `s` is in the set.
+    #[inline]
     pub const fn contains(self, s: State) -> bool {
         self.0 & s as u8 != 0
     }
@@ -129,21 +138,11 @@ const fn rule(name: &'static str, version: FmiVersion, allowed: StateSet) -> Rul
 /// - InitializationMode: variability != constant with initial = exact, or an input;
 /// - StepMode: an input, or a tunable parameter.
 pub fn may_set(var: &Variable, state: State) -> Result<(), String> {
-    let input = var.causality == Causality::Input;
-    let initial = if var.variability == Variability::Constant {
-        None
-    } else {
-        var.effective_initial()
-    };
-    let ok = match state {
-        State::Instantiated => input || matches!(initial, Some(Initial::Exact | Initial::Approx)),
-        State::InitializationMode => input || initial == Some(Initial::Exact),
-        State::StepMode => input || (var.causality == Causality::Parameter && var.variability == Variability::Tunable),
-        _ => false,
-    };
-    if ok {
+    if settable_in(var, state) {
         return Ok(());
     }
+    let input = matches!(var.causality, Causality::Input);
+    let initial = settable_initial(var);
     let id = format!("variable {} (vr {}) cannot be set", var.name, var.vr);
     let settable_somewhere = input || matches!(initial, Some(Initial::Exact | Initial::Approx));
     if settable_somewhere {
@@ -155,6 +154,29 @@ pub fn may_set(var: &Variable, state: State) -> Result<(), String> {
         ))
     } else {
         Err(format!("{id}: causality {}", var.causality.name()))
+    }
+}
+
+/// The `initial` that decides where `var` may be set: its effective one, none for constants.
+const fn settable_initial(var: &Variable) -> Option<Initial> {
+    match var.variability {
+        Variability::Constant => None,
+        _ => var.effective_initial(),
+    }
+}
+
+/// The decision of [`may_set`] without its message: whether `var` may be set in `state`.
+/// A `const fn`, so that [`crate::lookup`] can tabulate it per variable at compile time.
+pub const fn settable_in(var: &Variable, state: State) -> bool {
+    let input = matches!(var.causality, Causality::Input);
+    let initial = settable_initial(var);
+    match state {
+        State::Instantiated => input || matches!(initial, Some(Initial::Exact | Initial::Approx)),
+        State::InitializationMode => input || matches!(initial, Some(Initial::Exact)),
+        State::StepMode => {
+            input || (matches!(var.causality, Causality::Parameter) && matches!(var.variability, Variability::Tunable))
+        }
+        _ => false,
     }
 }
 
