@@ -67,6 +67,33 @@ pub struct PlantOutput {
 pub struct Plant {
     vehicle: Vehicle,
     state: PlantState,
+    derived: Derived,
+}
+
+/// The vehicle's constants that every step uses, computed once (each exactly as the
+/// [`Vehicle`] method of the same name computes it, so the step's numbers do not change).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived {
+    /// n K_a [N s^2/rad^2]: total thrust per omega^2 (`thrust_at_omega(omega) / omega^2`).
+    thrust_per_omega2: f64,
+    /// n K_a / m [m/s^2 per (rad/s)^2].
+    accel_per_omega2: f64,
+    /// [`Vehicle::power_coefficient`].
+    power_coefficient: f64,
+    /// [`Vehicle::hover_omega`] [rad/s].
+    hover_omega: f64,
+}
+
+impl Derived {
+    fn of(v: &Vehicle) -> Self {
+        let thrust_per_omega2 = f64::from(v.n_rotors) * v.k_a();
+        Derived {
+            thrust_per_omega2,
+            accel_per_omega2: thrust_per_omega2 / v.mass,
+            power_coefficient: v.power_coefficient(),
+            hover_omega: v.hover_omega(),
+        }
+    }
 }
 
 /// Rotor speed over a segment: omega(s) = wc + d E(s), E = exp(-s/tau) (E = 0 for tau = 0).
@@ -122,11 +149,11 @@ struct Motion {
 }
 
 impl Motion {
-    fn new(v: &Vehicle, rotor: Rotor) -> Self {
-        let c = f64::from(v.n_rotors) * v.k_a() / v.mass;
+    /// The motion with rotor speed `rotor`, `c` = n K_a / m and gravity `g`.
+    fn new(c: f64, g: f64, rotor: Rotor) -> Self {
         Motion {
             rotor,
-            a0: c * rotor.wc * rotor.wc - v.g,
+            a0: c * rotor.wc * rotor.wc - g,
             a1: 2.0 * c * rotor.wc * rotor.d,
             a2: c * rotor.d * rotor.d,
         }
@@ -217,9 +244,11 @@ impl Plant {
             return Err(Error::range("vz0", vz0, "must be finite (m/s)"));
         }
         let on_ground = z0 == 0.0 && vz0 <= 0.0;
-        let omega = vehicle.hover_omega();
+        let derived = Derived::of(&vehicle);
+        let omega = derived.hover_omega;
         Ok(Plant {
             vehicle,
+            derived,
             state: PlantState {
                 t: 0.0,
                 z: z0,
@@ -252,7 +281,11 @@ impl Plant {
         if !(vehicle.omega_min..=vehicle.omega_max).contains(&s.omega) {
             return Err(Error::range("omega", s.omega, "must be within the rotor range"));
         }
-        Ok(Plant { vehicle, state })
+        Ok(Plant {
+            vehicle,
+            state,
+            derived: Derived::of(&vehicle),
+        })
     }
 
     /// The vehicle.
@@ -268,7 +301,10 @@ impl Plant {
     /// The rotor-speed command [rad/s] that thrust `thrust_cmd` [N] saturates to.
     pub fn omega_command(&self, thrust_cmd: f64) -> f64 {
         let v = &self.vehicle;
-        v.omega_at_thrust(thrust_cmd).clamp(v.omega_min, v.omega_max)
+        // Vehicle::omega_at_thrust with its constant computed once.
+        (thrust_cmd.max(0.0) / self.derived.thrust_per_omega2)
+            .sqrt()
+            .clamp(v.omega_min, v.omega_max)
     }
 
     /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds and advances the state.
@@ -286,8 +322,8 @@ impl Plant {
             d: if v.tau_motor == 0.0 { 0.0 } else { self.state.omega - wc },
             tau: v.tau_motor,
         };
-        self.state.energy += Self::energy(&v, &rotor, h);
-        let hover = v.hover_omega();
+        let k = self.derived;
+        self.state.energy += Self::energy(k.power_coefficient, &rotor, h);
         let mut left = h;
         // At most: flight -> touchdown -> rest -> lift-off -> flight.
         for _ in 0..4 {
@@ -295,7 +331,7 @@ impl Plant {
                 break;
             }
             let s = if self.state.on_ground {
-                match Self::lift_off(&rotor, hover, left) {
+                match Self::lift_off(&rotor, k.hover_omega, left) {
                     Some(s) => {
                         self.state.on_ground = false;
                         s
@@ -303,7 +339,7 @@ impl Plant {
                     None => left,
                 }
             } else {
-                let motion = Motion::new(&v, rotor);
+                let motion = Motion::new(k.accel_per_omega2, v.g, rotor);
                 match motion.touchdown(self.state.z, self.state.vz, left) {
                     Some(s) => {
                         let (_, vz) = motion.advance(self.state.z, self.state.vz, s);
@@ -345,7 +381,9 @@ impl Plant {
     pub fn output(&self) -> PlantOutput {
         let v = &self.vehicle;
         let s = &self.state;
-        let thrust = v.thrust_at_omega(s.omega);
+        let k = &self.derived;
+        // Vehicle::thrust_at_omega and power_at_omega with their constants computed once.
+        let thrust = k.thrust_per_omega2 * s.omega * s.omega;
         let az = if s.on_ground { 0.0 } else { thrust / v.mass - v.g };
         PlantOutput {
             z: s.z,
@@ -353,7 +391,7 @@ impl Plant {
             az,
             thrust,
             omega: s.omega,
-            power: v.power_at_omega(s.omega),
+            power: k.power_coefficient * s.omega.powi(3),
             energy: s.energy,
             on_ground: s.on_ground,
             touchdown_speed: s.touchdown_speed,
@@ -361,13 +399,13 @@ impl Plant {
     }
 
     /// Energy [J] over [0, h]: the integral of c (wc + d E)^3.
-    fn energy(v: &Vehicle, r: &Rotor, h: f64) -> f64 {
+    fn energy(power_coefficient: f64, r: &Rotor, h: f64) -> f64 {
         let (wc, d) = (r.wc, r.d);
         let integral = wc.powi(3) * h
             + 3.0 * wc * wc * d * r.int_pow(h, 1)
             + 3.0 * wc * d * d * r.int_pow(h, 2)
             + d.powi(3) * r.int_pow(h, 3);
-        v.power_coefficient() * integral
+        power_coefficient * integral
     }
 
     /// When, within `span`, a resting vehicle's thrust first exceeds its weight.

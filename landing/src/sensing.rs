@@ -259,13 +259,16 @@ impl Noise {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// Two independent standard normal numbers (Box-Muller, `libm`).
+    /// Two independent standard normal numbers (Box-Muller, `libm`). The sine and cosine
+    /// come from one `libm::sincos`, which shares the argument reduction and the kernels of
+    /// `libm::sin` and `libm::cos` and returns their bits (tested in this module).
     pub fn pair(&mut self) -> (f64, f64) {
         let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
         let u2 = self.uniform();
         let radius = libm::sqrt(-2.0 * libm::log(u1));
         let angle = 2.0 * std::f64::consts::PI * u2;
-        (radius * libm::cos(angle), radius * libm::sin(angle))
+        let (sin, cos) = libm::sincos(angle);
+        (radius * cos, radius * sin)
     }
 }
 
@@ -358,8 +361,13 @@ impl Sensing {
             return Err(Error::range("az", az, "must be finite m/s^2"));
         }
         let fresh = self.read(z, az);
-        self.line.push_back(fresh);
-        let r = self.line.pop_front().unwrap_or(fresh);
+        // With delay 1 (the default) the line is empty and the reading goes straight through.
+        let r = if self.line.is_empty() {
+            fresh
+        } else {
+            self.line.push_back(fresh);
+            self.line.pop_front().unwrap_or(fresh)
+        };
         let c = &self.config;
         self.kalman
             .process(r, c.sample_time, c.process_noise, c.measurement_noise, c.outlier_max);

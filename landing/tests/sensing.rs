@@ -3,6 +3,8 @@
 //! bisection, noise statistics, the delay, the floor, outlier rejection, and state round trips.
 
 use landing::sensing::{Kalman, Noise, Reading, Sensing, SensingState, SensorConfig};
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 const TS: f64 = 0.005;
 
@@ -170,6 +172,48 @@ fn same_seed_same_noise_other_seed_other_noise() {
         (a.to_bits(), b.to_bits()),
         (0xbff8_9193_cdcc_1332, 0x3fd5_5ec3_9a6a_7e3b)
     );
+}
+
+#[test]
+fn sincos_is_sin_and_cos_to_the_bit() {
+    // Noise::pair takes both from libm::sincos, the draws were made with libm::sin and
+    // libm::cos: the same bits for every angle the transform can produce, 2 pi u with u in
+    // [0, 1) on the 53-bit grid (the smallest angles, the octant edges and a spread of them).
+    let grid = |k: u64| 2.0 * std::f64::consts::PI * (k as f64 * (1.0 / (1u64 << 53) as f64));
+    let mut angles: Vec<f64> = (0..64).map(grid).collect();
+    angles.extend((0..64).map(|k| grid((1 << 53) - 1 - k)));
+    angles.extend((0..=16).flat_map(|i| {
+        let edge = f64::from(i) * std::f64::consts::FRAC_PI_4;
+        (-64i64..=64).map(move |d| f64::from_bits((edge.to_bits() as i64 + d).max(0) as u64))
+    }));
+    let mut n = Noise::new(11);
+    let mut x = 0x9E37_79B9_7F4A_7C15_u64;
+    angles.extend((0..1_000_000).map(|_| {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        grid(x >> 11)
+    }));
+    for a in angles {
+        let (s, c) = libm::sincos(a);
+        assert_eq!(
+            (s.to_bits(), c.to_bits()),
+            (libm::sin(a).to_bits(), libm::cos(a).to_bits()),
+            "angle {a:e}"
+        );
+    }
+    // And the generator draws what Box-Muller with the separate calls draws from its stream.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut uniform = || (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+    for _ in 0..100_000 {
+        let u1 = 1.0 - uniform();
+        let u2 = uniform();
+        let radius = libm::sqrt(-2.0 * libm::log(u1));
+        let angle = 2.0 * std::f64::consts::PI * u2;
+        let want = (radius * libm::cos(angle), radius * libm::sin(angle));
+        let (a, b) = n.pair();
+        assert_eq!((a.to_bits(), b.to_bits()), (want.0.to_bits(), want.1.to_bits()));
+    }
 }
 
 #[test]
