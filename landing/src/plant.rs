@@ -197,6 +197,19 @@ impl Motion {
 /// Smallest root s in (0, span] of a s^2 + b s + c = 0 with c >= 0 (the descending crossing),
 /// by the cancellation-free quadratic formula.
 fn first_root_quadratic(a: f64, b: f64, c: f64, span: f64) -> Option<f64> {
+    // On [0, span], a s^2 + b s + c >= c - |b| span - |a| span^2. Clearly above zero (the
+    // common case, a step in flight well above the ground), it has no root there, and the
+    // formula below could only produce one where the polynomial is within rounding of zero
+    // (the formula is backward stable), so it would return None too: skip its square root and
+    // divisions. A unit test compares both on near-critical coefficients.
+    if c - b.abs() * span - a.abs() * span * span > 1e-6 * c {
+        return None;
+    }
+    roots_in_span(a, b, c, span)
+}
+
+/// [`first_root_quadratic`] computed in full.
+fn roots_in_span(a: f64, b: f64, c: f64, span: f64) -> Option<f64> {
     if c <= 0.0 {
         // Starting on the ground plane: a crossing now if moving or accelerating down.
         return (b < 0.0 || (b == 0.0 && a < 0.0)).then_some(0.0);
@@ -420,5 +433,58 @@ impl Plant {
         // wc + d E(s) = hover with d < 0 < wc - hover.
         let s = -r.tau * ((hover - r.wc) / r.d).ln();
         (s <= span).then_some(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A xorshift stream of uniform numbers in [0, 1).
+    fn uniforms(mut x: u64) -> impl FnMut() -> f64 {
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn the_quick_rejection_agrees_with_the_full_root_search() {
+        let mut u = uniforms(0x2545_F491_4F6C_DD1D);
+        let mut skipped = 0;
+        for i in 0..2_000_000 {
+            let span = [0.005, 0.0005, 0.05][i % 3] * (0.5 + u());
+            let a = match i % 7 {
+                0 => 0.0,
+                1 => (u() - 0.5) * 1e-9,
+                _ => (u() - 0.5) * 100.0,
+            };
+            let b = match i % 5 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => (u() - 0.5) * 20.0,
+            };
+            // c placed around the edge of the quick test, from well inside to well outside.
+            let edge = b.abs() * span + a.abs() * span * span;
+            let c = match i % 4 {
+                0 => edge * (1.0 + 1e-6 * (1.0 + 4.0 * u())),
+                1 => edge * (1.0 + 1e-3 * u()),
+                2 => edge * (1.0 + 10.0 * u()),
+                _ => 5.0 * u(),
+            };
+            if c - edge > 1e-6 * c {
+                skipped += 1;
+            }
+            let quick = first_root_quadratic(a, b, c, span);
+            let full = roots_in_span(a, b, c, span);
+            assert_eq!(
+                quick.map(f64::to_bits),
+                full.map(f64::to_bits),
+                "a {a:e} b {b:e} c {c:e} span {span:e}"
+            );
+        }
+        assert!(skipped > 1_000_000, "the quick test must be exercised: {skipped}");
     }
 }
