@@ -239,6 +239,7 @@ impl Model for AltitudeController {
     };
     const VARIABLES: &'static [Variable] = &TABLE;
 
+    #[inline]
     fn get(&self, vr: u32) -> Value {
         let s = &self.settings;
         let x = match vr {
@@ -269,6 +270,7 @@ impl Model for AltitudeController {
         Value::Float64(x)
     }
 
+    #[inline]
     fn set(&mut self, vr: u32, value: Value) {
         let s = &mut self.settings;
         match (vr, value) {

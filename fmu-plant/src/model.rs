@@ -124,6 +124,7 @@ impl Model for QuadrotorPlant {
     };
     const VARIABLES: &'static [Variable] = &TABLE;
 
+    #[inline]
     fn get(&self, vr: u32) -> Value {
         let out = &self.out;
         let x = match vr {
@@ -145,6 +146,7 @@ impl Model for QuadrotorPlant {
         Value::Float64(x)
     }
 
+    #[inline]
     fn set(&mut self, vr: u32, value: Value) {
         let Value::Float64(x) = value else {
             fmu_vehicle::set(&mut self.vehicle, vr, value);

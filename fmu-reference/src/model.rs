@@ -259,6 +259,7 @@ impl Model for LandingReference {
     };
     const VARIABLES: &'static [Variable] = &TABLE;
 
+    #[inline]
     fn get(&self, vr: u32) -> Value {
         let s = &self.now;
         let p = &self.params;
@@ -282,6 +283,7 @@ impl Model for LandingReference {
         Value::Float64(x)
     }
 
+    #[inline]
     fn set(&mut self, vr: u32, value: Value) {
         let p = &mut self.params;
         match (vr, value) {

@@ -186,6 +186,7 @@ impl Model for AltitudeSensing {
     };
     const VARIABLES: &'static [Variable] = &TABLE;
 
+    #[inline]
     fn get(&self, vr: u32) -> Value {
         let c = &self.config;
         let out = self.chain.output();
@@ -213,6 +214,7 @@ impl Model for AltitudeSensing {
         Value::Float64(x)
     }
 
+    #[inline]
     fn set(&mut self, vr: u32, value: Value) {
         let c = &mut self.config;
         match (vr, value) {
