@@ -794,7 +794,9 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     if a.json {
         let plant: Vec<_> = plant_ns
             .iter()
-            .map(|(b, ns)| serde_json::json!({"backend": b, "ns_per_step": ns}))
+            .map(|(b, ns)| {
+                serde_json::json!({"backend": b, "ns_per_step": ns.ns_per_step, "cpu_ns_per_step": ns.cpu_ns_per_step})
+            })
             .collect();
         println!(
             "{}",
@@ -803,9 +805,15 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
             )?
         );
     } else {
-        println!("plant step (set thrust_cmd, doStep, get outputs)");
+        println!("plant step (set thrust_cmd, doStep, get outputs): wall time, CPU time");
         for (b, ns) in &plant_ns {
-            println!("{b:>8} {ns:>10.1} ns   {:>6.1}x native", ns / native_ns);
+            let cpu = ns.cpu_ns_per_step.zip(native_ns.cpu_ns_per_step);
+            println!(
+                "{b:>8} {:>8.1} ns {:>6.1}x native   {}",
+                ns.ns_per_step,
+                ns.ns_per_step / native_ns.ns_per_step,
+                cpu.map_or("-".to_string(), |(c, n)| format!("{c:>8.1} ns {:>6.1}x native", c / n))
+            );
         }
         println!();
         print!("{}", bench::format_report(&evals, &threads, same));

@@ -1,6 +1,10 @@
 //! Measurements for the CLI's `bench`: closed-loop evaluations per second on one thread (native
 //! or FMU backend), and the wall time of a tuning run on 1..N rayon threads (with a check that
 //! every thread count found the same gains).
+//!
+//! The one-thread figures are given in wall time and, where the OS tells it (Linux), in the
+//! thread's own CPU time: on a shared machine the wall time also counts the time the thread
+//! waited for a core, the CPU time only what it ran.
 
 use crate::error::{Error, Result};
 use crate::objective::Evaluator;
@@ -11,6 +15,36 @@ use landing::control::Gains;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::time::Instant;
+
+/// The CPU time this thread has run [s], from `/proc/thread-self/schedstat` (Linux); None where
+/// that is not available.
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = stat.split_whitespace().next()?.parse().ok()?;
+    Some(ns as f64 * 1e-9)
+}
+
+/// The start of a timed section: wall clock and this thread's CPU time.
+struct Stopwatch {
+    wall: Instant,
+    cpu: Option<f64>,
+}
+
+impl Stopwatch {
+    fn start() -> Self {
+        Stopwatch {
+            wall: Instant::now(),
+            cpu: thread_cpu_seconds(),
+        }
+    }
+
+    /// Wall and CPU seconds since the start.
+    fn read(&self) -> (f64, Option<f64>) {
+        let wall = self.wall.elapsed().as_secs_f64();
+        let cpu = self.cpu.zip(thread_cpu_seconds()).map(|(a, b)| b - a);
+        (wall, cpu)
+    }
+}
 
 /// Evaluations per second of one backend.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -23,8 +57,12 @@ pub struct EvalBench {
     pub steps_per_run: usize,
     /// Wall time [s].
     pub seconds: f64,
-    /// Runs per second.
+    /// Runs per second (wall time).
     pub per_second: f64,
+    /// This thread's CPU time over the runs [s] (None where the OS does not tell).
+    pub cpu_seconds: Option<f64>,
+    /// Runs per second of CPU time.
+    pub per_cpu_second: Option<f64>,
 }
 
 /// Runs `gains` repeatedly on the calling thread for at least `min_seconds` (and at least 3
@@ -37,19 +75,21 @@ pub fn bench_evaluations(ev: &Evaluator, gains: &Gains, min_seconds: f64, max_ru
         return Err(Error::invalid("max_runs", max_runs, "must be >= 3"));
     }
     let first = ev.run(gains, false)?;
-    let t0 = Instant::now();
+    let clock = Stopwatch::start();
     let mut n = 0u64;
-    while n < 3 || (t0.elapsed().as_secs_f64() < min_seconds && n < max_runs) {
+    while n < 3 || (clock.wall.elapsed().as_secs_f64() < min_seconds && n < max_runs) {
         ev.run(gains, false)?;
         n += 1;
     }
-    let secs = t0.elapsed().as_secs_f64();
+    let (secs, cpu) = clock.read();
     Ok(EvalBench {
         backend: ev.backend_info().kind,
         evaluations: n,
         steps_per_run: first.metrics.steps,
         seconds: secs,
         per_second: n as f64 / secs.max(1e-12),
+        cpu_seconds: cpu,
+        per_cpu_second: cpu.map(|c| n as f64 / c.max(1e-12)),
     })
 }
 
@@ -98,23 +138,38 @@ pub fn bench_tune_threads(ev: &Evaluator, opts: &TuneOptions, threads: &[usize])
     Ok((out, same))
 }
 
-/// Nanoseconds per plant step on `backend`: set the thrust input, step, read every output (for
+/// Nanoseconds per plant step, in wall time and in this thread's CPU time (None where the OS
+/// does not tell).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepBench {
+    /// Wall time per step [ns].
+    pub ns_per_step: f64,
+    /// CPU time per step [ns].
+    pub cpu_ns_per_step: Option<f64>,
+}
+
+/// The time per plant step on `backend`: set the thrust input, step, read every output (for
 /// the FMU backend: fmi2SetReal/fmi3SetFloat64 + doStep + the output gets, through the C API).
 /// The plant hovers at the scenario's h_start (hover thrust) for `steps` periods.
-pub fn bench_plant_steps(backend: &mut dyn Backend, scenario: &Scenario, steps: usize) -> Result<f64> {
+pub fn bench_plant_steps(backend: &mut dyn Backend, scenario: &Scenario, steps: usize) -> Result<StepBench> {
     if steps == 0 {
         return Err(Error::invalid("steps", steps, "must be >= 1"));
     }
     backend.start(scenario, &Gains::pd(0.0, 0.0), scenario.sensor.seed)?;
     let u = scenario.vehicle.hover_thrust();
     let dt = scenario.dt;
-    let t0 = Instant::now();
+    let clock = Stopwatch::start();
     let mut t = 0.0;
     for _ in 0..steps {
         std::hint::black_box(backend.step_plant(t, dt, std::hint::black_box(u))?);
         t += dt;
     }
-    Ok(t0.elapsed().as_secs_f64() * 1e9 / steps as f64)
+    let (wall, cpu) = clock.read();
+    let per_step = |s: f64| s * 1e9 / steps as f64;
+    Ok(StepBench {
+        ns_per_step: per_step(wall),
+        cpu_ns_per_step: cpu.map(per_step),
+    })
 }
 
 /// A text report of the measurements.
@@ -122,14 +177,19 @@ pub fn format_report(evals: &[EvalBench], threads: &[ThreadBench], same: bool) -
     let mut s = String::from("closed-loop evaluations (one thread)\n");
     let _ = writeln!(
         s,
-        "{:>8} {:>8} {:>8} {:>10} {:>12}",
-        "backend", "runs", "steps", "seconds", "runs/s"
+        "{:>8} {:>8} {:>8} {:>10} {:>12} {:>12}",
+        "backend", "runs", "steps", "seconds", "runs/s", "runs/cpu-s"
     );
     for e in evals {
         let _ = writeln!(
             s,
-            "{:>8} {:>8} {:>8} {:>10.3} {:>12.1}",
-            e.backend, e.evaluations, e.steps_per_run, e.seconds, e.per_second
+            "{:>8} {:>8} {:>8} {:>10.3} {:>12.1} {:>12}",
+            e.backend,
+            e.evaluations,
+            e.steps_per_run,
+            e.seconds,
+            e.per_second,
+            e.per_cpu_second.map_or("-".to_string(), |r| format!("{r:.1}"))
         );
     }
     if !threads.is_empty() {

@@ -534,14 +534,13 @@ struct ReferenceVars {
     t_start: Var,
     beta: Var,
     t_land: Var,
-    /// z_ref, vz_ref, az_ref, thrust_ff.
+    /// z_ref, vz_ref, az_ref, thrust_ff (one get call per period).
     reals: [u32; 4],
-    landed: Var,
     duration: Var,
     vehicle: VehicleVars,
 }
 
-const REFERENCE_SPECS: [Spec; 12] = [
+const REFERENCE_SPECS: [Spec; 11] = [
     spec("profile", "parameter", INT, None),
     spec("h_start", "parameter", REAL, Some("m")),
     spec("h_end", "parameter", REAL, Some("m")),
@@ -552,7 +551,6 @@ const REFERENCE_SPECS: [Spec; 12] = [
     spec("vz_ref", "output", REAL, Some("m/s")),
     spec("az_ref", "output", REAL, Some("m/s2")),
     spec("thrust_ff", "output", REAL, Some("N")),
-    spec("landed", "output", BOOL, None),
     spec("duration", "calculatedParameter", REAL, Some("s")),
 ];
 
@@ -570,8 +568,7 @@ impl ReferenceVars {
             beta: v[4],
             t_land: v[5],
             reals: [v[6].vr, v[7].vr, v[8].vr, v[9].vr],
-            landed: v[10],
-            duration: v[11],
+            duration: v[10],
             vehicle: VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?,
         })
     }
@@ -579,8 +576,11 @@ impl ReferenceVars {
 
 #[derive(Debug, Clone, Copy)]
 struct SensingVars {
-    /// z, vz, az (one set call).
+    /// z, vz, az (one set call, before initialisation: the state the filter starts from).
     inputs: [u32; 3],
+    /// z, az: the inputs each step samples (one set call per period; `vz` is read only at
+    /// initialisation, so the loop does not set it again).
+    sampled: [u32; 2],
     /// z_sonar, az_imu, z_est, vz_est (one get call).
     outputs: [u32; 4],
     /// sample_time, sonar_noise, sonar_min, accel_noise, kf_q, kf_r, outlier_max.
@@ -618,6 +618,7 @@ impl SensingVars {
             .collect::<Result<_>>()?;
         Ok(SensingVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr],
+            sampled: [v[0].vr, v[2].vr],
             outputs: [v[3].vr, v[4].vr, v[5].vr, v[6].vr],
             reals: [v[7], v[8], v[9], v[10], v[11], v[12], v[13]],
             delay: v[14],
@@ -1247,13 +1248,11 @@ impl FmuBackend {
     fn read_reference(&mut self) -> Result<ReferenceOutput> {
         let mut x = [0.0; 4];
         self.reference.get_reals(&self.rv.reals, &mut x)?;
-        let landed = self.reference.get_bool(self.rv.landed)?;
         Ok(ReferenceOutput {
             z: x[0],
             vz: x[1],
             az: x[2],
             thrust_ff: x[3],
-            landed,
         })
     }
 }
@@ -1344,7 +1343,7 @@ impl Backend for FmuBackend {
     }
 
     fn step_sensing(&mut self, t: f64, h: f64, p: &PlantOutput) -> Result<SensingOutput> {
-        self.sensing.set_reals(&self.sv.inputs, &[p.z, p.vz, p.az])?;
+        self.sensing.set_reals(&self.sv.sampled, &[p.z, p.az])?;
         self.sensing.do_step(t, h)?;
         self.read_sensing()
     }

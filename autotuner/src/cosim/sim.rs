@@ -57,8 +57,6 @@ pub struct ReferenceOutput {
     pub az: f64,
     /// m (az_ref + g) [N].
     pub thrust_ff: f64,
-    /// The descent is over.
-    pub landed: bool,
 }
 
 impl From<landing::Sample> for ReferenceOutput {
@@ -68,7 +66,6 @@ impl From<landing::Sample> for ReferenceOutput {
             vz: s.vz,
             az: s.az,
             thrust_ff: s.thrust_ff,
-            landed: s.landed,
         }
     }
 }
@@ -295,6 +292,24 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// An empty trace with room for `n` points in every signal (recording does not allocate).
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Trace {
+            t: v(),
+            z_ref: v(),
+            z: v(),
+            vz_ref: v(),
+            vz: v(),
+            z_meas: v(),
+            vz_meas: v(),
+            z_sonar: v(),
+            thrust_cmd: v(),
+            thrust: v(),
+            energy: v(),
+        }
+    }
+
     fn push(&mut self, t: f64, r: &ReferenceOutput, p: &PlantOutput, m: &Measured, u: f64) {
         self.t.push(t);
         self.z_ref.push(r.z);
@@ -604,10 +619,7 @@ pub fn simulate_seed(
     let hover = scenario.vehicle.hover_thrust();
     let u_max = scenario.thrust_limit();
     let mut scorer = Scorer::new(scenario);
-    let mut trace = record.then(|| Trace {
-        t: Vec::with_capacity(steps + 1),
-        ..Trace::default()
-    });
+    let mut trace = record.then(|| Trace::with_capacity(steps + 1));
     let (mut r, mut p, mut u) = (started.reference, started.plant, started.thrust_cmd);
     // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
