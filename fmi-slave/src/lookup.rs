@@ -167,6 +167,60 @@ mod tests {
         assert_eq!(found.name, vars[1].name);
     }
 
+    /// A table one variable too large for the lookup (a const, as every model's table is:
+    /// the lookup is built from it at compile time).
+    #[allow(clippy::large_const_arrays)]
+    const TOO_MANY: [Variable; MAX_VARIABLES + 1] = {
+        let mut vars = [Variable::time(0); MAX_VARIABLES + 1];
+        let mut i = 1;
+        while i < vars.len() {
+            vars[i] = Variable::output("y", i as u32, "m", "");
+            i += 1;
+        }
+        vars
+    };
+
+    #[derive(Clone, Default)]
+    struct TooMany;
+
+    impl Model for TooMany {
+        const INFO: crate::model::ModelInfo = crate::model::ModelInfo {
+            model_name: "TooMany",
+            model_identifier: "TooMany",
+            description: "",
+            generation_tool: "",
+            default_experiment: crate::model::DefaultExperiment {
+                start_time: 0.0,
+                stop_time: 1.0,
+                step_size: 0.1,
+            },
+        };
+        const VARIABLES: &'static [Variable] = &TOO_MANY;
+        fn get(&self, _: u32) -> crate::model::Value {
+            crate::model::Value::Float64(0.0)
+        }
+        fn set(&mut self, _: u32, _: crate::model::Value) {}
+        fn exit_initialization(&mut self, _: f64) -> Result<(), String> {
+            Ok(())
+        }
+        fn do_step(&mut self, _: f64, _: f64) -> Result<(), String> {
+            Ok(())
+        }
+        fn save(&self, _: &mut crate::serialize::StateWriter) {}
+        fn load(_: &mut crate::serialize::StateReader<'_>) -> Result<Self, crate::serialize::StateError> {
+            Ok(TooMany)
+        }
+    }
+
+    #[test]
+    fn a_table_too_large_for_the_lookup_is_refused() {
+        let problems = crate::check_table::<TooMany>().unwrap_err();
+        assert!(problems.contains("at most 512 are supported"), "{problems}");
+        // The variables it could hold are still found (none is ever looked up: instantiate
+        // refuses the table).
+        assert_eq!(Lookup::<TooMany>::find(7).map(|(v, _)| v.vr), Some(7));
+    }
+
     #[test]
     fn settable_states_are_may_set() {
         let vars = colliding(3);
