@@ -67,6 +67,33 @@ pub struct PlantOutput {
 pub struct Plant {
     vehicle: Vehicle,
     state: PlantState,
+    derived: Derived,
+}
+
+/// The vehicle's constants that every step uses, computed once (each exactly as the
+/// [`Vehicle`] method of the same name computes it, so the step's numbers do not change).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived {
+    /// n K_a [N s^2/rad^2]: total thrust per omega^2 (`thrust_at_omega(omega) / omega^2`).
+    thrust_per_omega2: f64,
+    /// n K_a / m [m/s^2 per (rad/s)^2].
+    accel_per_omega2: f64,
+    /// [`Vehicle::power_coefficient`].
+    power_coefficient: f64,
+    /// [`Vehicle::hover_omega`] [rad/s].
+    hover_omega: f64,
+}
+
+impl Derived {
+    fn of(v: &Vehicle) -> Self {
+        let thrust_per_omega2 = f64::from(v.n_rotors) * v.k_a();
+        Derived {
+            thrust_per_omega2,
+            accel_per_omega2: thrust_per_omega2 / v.mass,
+            power_coefficient: v.power_coefficient(),
+            hover_omega: v.hover_omega(),
+        }
+    }
 }
 
 /// Rotor speed over a segment: omega(s) = wc + d E(s), E = exp(-s/tau) (E = 0 for tau = 0).
@@ -122,11 +149,11 @@ struct Motion {
 }
 
 impl Motion {
-    fn new(v: &Vehicle, rotor: Rotor) -> Self {
-        let c = f64::from(v.n_rotors) * v.k_a() / v.mass;
+    /// The motion with rotor speed `rotor`, `c` = n K_a / m and gravity `g`.
+    fn new(c: f64, g: f64, rotor: Rotor) -> Self {
         Motion {
             rotor,
-            a0: c * rotor.wc * rotor.wc - v.g,
+            a0: c * rotor.wc * rotor.wc - g,
             a1: 2.0 * c * rotor.wc * rotor.d,
             a2: c * rotor.d * rotor.d,
         }
@@ -170,6 +197,19 @@ impl Motion {
 /// Smallest root s in (0, span] of a s^2 + b s + c = 0 with c >= 0 (the descending crossing),
 /// by the cancellation-free quadratic formula.
 fn first_root_quadratic(a: f64, b: f64, c: f64, span: f64) -> Option<f64> {
+    // On [0, span], a s^2 + b s + c >= c - |b| span - |a| span^2. Clearly above zero (the
+    // common case, a step in flight well above the ground), it has no root there, and the
+    // formula below could only produce one where the polynomial is within rounding of zero
+    // (the formula is backward stable), so it would return None too: skip its square root and
+    // divisions. A unit test compares both on near-critical coefficients.
+    if c - b.abs() * span - a.abs() * span * span > 1e-6 * c {
+        return None;
+    }
+    roots_in_span(a, b, c, span)
+}
+
+/// [`first_root_quadratic`] computed in full.
+fn roots_in_span(a: f64, b: f64, c: f64, span: f64) -> Option<f64> {
     if c <= 0.0 {
         // Starting on the ground plane: a crossing now if moving or accelerating down.
         return (b < 0.0 || (b == 0.0 && a < 0.0)).then_some(0.0);
@@ -217,9 +257,11 @@ impl Plant {
             return Err(Error::range("vz0", vz0, "must be finite (m/s)"));
         }
         let on_ground = z0 == 0.0 && vz0 <= 0.0;
-        let omega = vehicle.hover_omega();
+        let derived = Derived::of(&vehicle);
+        let omega = derived.hover_omega;
         Ok(Plant {
             vehicle,
+            derived,
             state: PlantState {
                 t: 0.0,
                 z: z0,
@@ -252,7 +294,11 @@ impl Plant {
         if !(vehicle.omega_min..=vehicle.omega_max).contains(&s.omega) {
             return Err(Error::range("omega", s.omega, "must be within the rotor range"));
         }
-        Ok(Plant { vehicle, state })
+        Ok(Plant {
+            vehicle,
+            state,
+            derived: Derived::of(&vehicle),
+        })
     }
 
     /// The vehicle.
@@ -268,7 +314,10 @@ impl Plant {
     /// The rotor-speed command [rad/s] that thrust `thrust_cmd` [N] saturates to.
     pub fn omega_command(&self, thrust_cmd: f64) -> f64 {
         let v = &self.vehicle;
-        v.omega_at_thrust(thrust_cmd).clamp(v.omega_min, v.omega_max)
+        // Vehicle::omega_at_thrust with its constant computed once.
+        (thrust_cmd.max(0.0) / self.derived.thrust_per_omega2)
+            .sqrt()
+            .clamp(v.omega_min, v.omega_max)
     }
 
     /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds and advances the state.
@@ -286,8 +335,8 @@ impl Plant {
             d: if v.tau_motor == 0.0 { 0.0 } else { self.state.omega - wc },
             tau: v.tau_motor,
         };
-        self.state.energy += Self::energy(&v, &rotor, h);
-        let hover = v.hover_omega();
+        let k = self.derived;
+        self.state.energy += Self::energy(k.power_coefficient, &rotor, h);
         let mut left = h;
         // At most: flight -> touchdown -> rest -> lift-off -> flight.
         for _ in 0..4 {
@@ -295,7 +344,7 @@ impl Plant {
                 break;
             }
             let s = if self.state.on_ground {
-                match Self::lift_off(&rotor, hover, left) {
+                match Self::lift_off(&rotor, k.hover_omega, left) {
                     Some(s) => {
                         self.state.on_ground = false;
                         s
@@ -303,7 +352,7 @@ impl Plant {
                     None => left,
                 }
             } else {
-                let motion = Motion::new(&v, rotor);
+                let motion = Motion::new(k.accel_per_omega2, v.g, rotor);
                 match motion.touchdown(self.state.z, self.state.vz, left) {
                     Some(s) => {
                         let (_, vz) = motion.advance(self.state.z, self.state.vz, s);
@@ -345,7 +394,9 @@ impl Plant {
     pub fn output(&self) -> PlantOutput {
         let v = &self.vehicle;
         let s = &self.state;
-        let thrust = v.thrust_at_omega(s.omega);
+        let k = &self.derived;
+        // Vehicle::thrust_at_omega and power_at_omega with their constants computed once.
+        let thrust = k.thrust_per_omega2 * s.omega * s.omega;
         let az = if s.on_ground { 0.0 } else { thrust / v.mass - v.g };
         PlantOutput {
             z: s.z,
@@ -353,7 +404,7 @@ impl Plant {
             az,
             thrust,
             omega: s.omega,
-            power: v.power_at_omega(s.omega),
+            power: k.power_coefficient * s.omega.powi(3),
             energy: s.energy,
             on_ground: s.on_ground,
             touchdown_speed: s.touchdown_speed,
@@ -361,13 +412,13 @@ impl Plant {
     }
 
     /// Energy [J] over [0, h]: the integral of c (wc + d E)^3.
-    fn energy(v: &Vehicle, r: &Rotor, h: f64) -> f64 {
+    fn energy(power_coefficient: f64, r: &Rotor, h: f64) -> f64 {
         let (wc, d) = (r.wc, r.d);
         let integral = wc.powi(3) * h
             + 3.0 * wc * wc * d * r.int_pow(h, 1)
             + 3.0 * wc * d * d * r.int_pow(h, 2)
             + d.powi(3) * r.int_pow(h, 3);
-        v.power_coefficient() * integral
+        power_coefficient * integral
     }
 
     /// When, within `span`, a resting vehicle's thrust first exceeds its weight.
@@ -382,5 +433,58 @@ impl Plant {
         // wc + d E(s) = hover with d < 0 < wc - hover.
         let s = -r.tau * ((hover - r.wc) / r.d).ln();
         (s <= span).then_some(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A xorshift stream of uniform numbers in [0, 1).
+    fn uniforms(mut x: u64) -> impl FnMut() -> f64 {
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn the_quick_rejection_agrees_with_the_full_root_search() {
+        let mut u = uniforms(0x2545_F491_4F6C_DD1D);
+        let mut skipped = 0;
+        for i in 0..2_000_000 {
+            let span = [0.005, 0.0005, 0.05][i % 3] * (0.5 + u());
+            let a = match i % 7 {
+                0 => 0.0,
+                1 => (u() - 0.5) * 1e-9,
+                _ => (u() - 0.5) * 100.0,
+            };
+            let b = match i % 5 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => (u() - 0.5) * 20.0,
+            };
+            // c placed around the edge of the quick test, from well inside to well outside.
+            let edge = b.abs() * span + a.abs() * span * span;
+            let c = match i % 4 {
+                0 => edge * (1.0 + 1e-6 * (1.0 + 4.0 * u())),
+                1 => edge * (1.0 + 1e-3 * u()),
+                2 => edge * (1.0 + 10.0 * u()),
+                _ => 5.0 * u(),
+            };
+            if c - edge > 1e-6 * c {
+                skipped += 1;
+            }
+            let quick = first_root_quadratic(a, b, c, span);
+            let full = roots_in_span(a, b, c, span);
+            assert_eq!(
+                quick.map(f64::to_bits),
+                full.map(f64::to_bits),
+                "a {a:e} b {b:e} c {c:e} span {span:e}"
+            );
+        }
+        assert!(skipped > 1_000_000, "the quick test must be exercised: {skipped}");
     }
 }
