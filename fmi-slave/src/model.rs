@@ -236,6 +236,13 @@ impl Variable {
             .description(description)
     }
 
+    /// A continuous Float64 input with a unit (its start value comes from the model's default).
+    pub const fn input(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Self {
+        Variable::new(name, vr, VarType::Float64, Causality::Input, Variability::Continuous)
+            .unit(unit)
+            .description(description)
+    }
+
     /// A fixed Float64 parameter with a unit and the range `[min, max]` the layer enforces.
     pub const fn parameter(
         name: &'static str,

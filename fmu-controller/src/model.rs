@@ -80,38 +80,32 @@ pub mod vr {
     pub const SAMPLE_TIME: u32 = 27;
 }
 
-const fn input(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
-    Variable::new(name, vr, VarType::Float64, C::Input, V::Continuous)
-        .unit(unit)
-        .description(description)
-}
-
 const fn gain(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
     Variable::parameter(name, vr, unit, 0.0, 1e4, description)
 }
 
 const TABLE: [Variable; 17] = [
     Variable::time(0),
-    input("z_ref", vr::Z_REF, "m", "Altitude reference (from LandingReference)"),
-    input(
+    Variable::input("z_ref", vr::Z_REF, "m", "Altitude reference (from LandingReference)"),
+    Variable::input(
         "vz_ref",
         vr::VZ_REF,
         "m/s",
         "Vertical velocity reference (from LandingReference)",
     ),
-    input(
+    Variable::input(
         "thrust_ff",
         vr::THRUST_FF,
         "N",
         "Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)",
     ),
-    input(
+    Variable::input(
         "z",
         vr::Z,
         "m",
         "Measured altitude (z_est from AltitudeSensing, or z from QuadrotorPlant)",
     ),
-    input(
+    Variable::input(
         "vz",
         vr::VZ,
         "m/s",

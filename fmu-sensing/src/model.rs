@@ -53,12 +53,6 @@ pub mod vr {
     pub const NOISE: u32 = 29;
 }
 
-const fn input(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
-    Variable::new(name, vr, VarType::Float64, C::Input, V::Continuous)
-        .unit(unit)
-        .description(description)
-}
-
 const fn discrete_output(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
     Variable::new(name, vr, VarType::Float64, C::Output, V::Discrete)
         .unit(unit)
@@ -67,14 +61,14 @@ const fn discrete_output(name: &'static str, vr: u32, unit: &'static str, descri
 
 const TABLE: [Variable; 18] = [
     Variable::time(0),
-    input("z", vr::Z, "m", "True altitude (from QuadrotorPlant)"),
-    input(
+    Variable::input("z", vr::Z, "m", "True altitude (from QuadrotorPlant)"),
+    Variable::input(
         "vz",
         vr::VZ,
         "m/s",
         "True vertical velocity (from QuadrotorPlant; initial state only)",
     ),
-    input("az", vr::AZ, "m/s2", "True vertical acceleration (from QuadrotorPlant)"),
+    Variable::input("az", vr::AZ, "m/s2", "True vertical acceleration (from QuadrotorPlant)"),
     discrete_output(
         "z_sonar",
         vr::Z_SONAR,

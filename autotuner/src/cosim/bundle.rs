@@ -276,8 +276,12 @@ fn documentation(xml: &str, version: &str) -> Result<String, String> {
     Ok(s)
 }
 
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+/// `s` with the XML/HTML specials `&`, `<`, `>` and `"` escaped (for text and attribute values).
+pub(crate) fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@
 //! its `parameter_set`) and starts every connector at 0, so over its first step every input is
 //! 0; `autotuner simulate --initial-inputs zero` reproduces that run.
 
+use crate::bundle::escape;
 use crate::error::{Error, Result};
 use crate::fmu::{FmuPaths, FmuSet, Part};
 use crate::scenario::{Scenario, SensingMode};
@@ -118,13 +119,6 @@ const UNITS: [(&str, i32, i32, i32); 6] = [
     ("s", 0, 0, 1),
 ];
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 /// A real in the shortest form that reads back to the same bits.
 fn real(x: f64) -> String {
     format!("{x:?}")
@@ -136,7 +130,7 @@ fn parameter_set(out: &mut String, set_name: &str, values: &[Assignment]) {
     let _ = writeln!(
         out,
         "              <ssv:ParameterSet version=\"1.0\" name=\"{}\">\n                <ssv:Parameters>",
-        esc(set_name)
+        escape(set_name)
     );
     for (name, value) in values {
         let v = match value {
@@ -147,7 +141,7 @@ fn parameter_set(out: &mut String, set_name: &str, values: &[Assignment]) {
         let _ = writeln!(
             out,
             "                  <ssv:Parameter name=\"{}\">{v}</ssv:Parameter>",
-            esc(name)
+            escape(name)
         );
     }
     let _ = writeln!(
@@ -203,7 +197,7 @@ pub fn system_structure(
     let _ = writeln!(
         out,
         "  <ssd:System name=\"landing\" description=\"{}\">\n    <ssd:Elements>",
-        esc(&format!(
+        escape(&format!(
             "{} landing from {} m to {} m, Kp = {}, Ki = {}, Kd = {}, {} loop",
             s.profile,
             s.h_start,
@@ -225,7 +219,7 @@ pub fn system_structure(
             let _ = writeln!(
                 out,
                 "          <ssd:Connector name=\"{n}\" kind=\"{kind}\"><ssc:Real unit=\"{}\"/></ssd:Connector>",
-                esc(unit)
+                escape(unit)
             );
         }
         out.push_str("        </ssd:Connectors>\n");
@@ -248,7 +242,7 @@ pub fn system_structure(
         let _ = writeln!(
             out,
             "    <ssc:Unit name=\"{}\"><ssc:BaseUnit kg=\"{kg}\" m=\"{m}\" s=\"{sec}\"/></ssc:Unit>",
-            esc(u)
+            escape(u)
         );
     }
     let (step, stop) = experiment(s, duration);
