@@ -968,21 +968,26 @@ pub unsafe fn call<M: Model>(
         return Status::Error;
     };
     let rule = entry.rule;
-    let result = catch_unwind(AssertUnwindSafe(|| {
+    // The outcome is written in place rather than returned through `catch_unwind`: moving the
+    // returned `Result` out of the unwinding frame copies its whole width, most of it not
+    // written on success, and that read stalled on the stores of the previous call (the largest
+    // single cost of a call that does little, measured with perf).
+    let mut outcome: Outcome = Ok(());
+    let caught = catch_unwind(AssertUnwindSafe(|| {
         if inst.enabled(CALLS) {
             inst.log_call(rule, entry.args);
         }
-        if inst.version != rule.version {
-            return Err(wrong_api(inst.version));
-        }
-        if !rule.allowed.contains(inst.state) {
-            return Err(illegal_sequence(inst.state));
-        }
-        body(inst)
+        outcome = if inst.version != rule.version {
+            Err(wrong_api(inst.version))
+        } else if !rule.allowed.contains(inst.state) {
+            Err(illegal_sequence(inst.state))
+        } else {
+            body(inst)
+        };
     }));
-    match result {
-        Ok(Ok(())) => Status::Ok,
-        failed => inst.fail(rule, failed),
+    match caught {
+        Ok(()) if outcome.is_ok() => Status::Ok,
+        caught => inst.fail(rule, caught.map(|()| outcome)),
     }
 }
 

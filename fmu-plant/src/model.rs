@@ -168,21 +168,13 @@ impl Model for QuadrotorPlant {
         Ok(())
     }
 
-    /// Steps a copy of the plant and keeps it only if every output is finite: a step long
-    /// enough to overflow (any finite `h` is legal) fails and leaves the model as it was, so
+    /// Steps the plant; a step whose outputs would not be finite (any finite `h` is legal, a
+    /// huge one overflows) fails and leaves the model as it was (`landing::Plant::step`), so
     /// that no infinity is ever read or saved.
+    #[inline]
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), String> {
-        let mut plant = self.plant.clone();
-        let out = plant.step(self.thrust_cmd, h).map_err(|e| e.to_string())?;
-        let o = &out;
-        if ![o.z, o.vz, o.az, o.thrust, o.omega, o.power, o.energy, o.touchdown_speed]
-            .iter()
-            .all(|x| x.is_finite())
-        {
-            return Err(format!("the step of {h} s overflows: {out:?}"));
-        }
-        self.plant = plant;
-        self.out = out;
+        self.plant.advance(self.thrust_cmd, h).map_err(|e| e.to_string())?;
+        self.out = self.plant.output();
         Ok(())
     }
 

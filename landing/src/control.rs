@@ -117,6 +117,17 @@ pub struct Reference {
     pub thrust_ff: f64,
 }
 
+impl From<crate::Sample> for Reference {
+    /// The controller's part of a profile sample.
+    fn from(s: crate::Sample) -> Self {
+        Reference {
+            z: s.z,
+            vz: s.vz,
+            thrust_ff: s.thrust_ff,
+        }
+    }
+}
+
 /// The discrete PID with its integrator state.
 #[derive(Debug, Clone)]
 pub struct Pid {
@@ -179,6 +190,7 @@ impl Pid {
     /// One period: the thrust command [N] in `[0, T_max]` for reference `r` and measured
     /// altitude `z` [m] and velocity `vz` [m/s]. A non-finite input gives a non-finite output
     /// (the plant refuses it and the run fails cleanly).
+    #[inline]
     pub fn update(&mut self, r: &Reference, z: f64, vz: f64) -> f64 {
         let g = &self.gains;
         let e = r.z - z;

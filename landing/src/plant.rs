@@ -106,20 +106,22 @@ struct Rotor {
 
 impl Rotor {
     /// exp(-s/tau) and its complement 1 - exp(-s/tau), without cancellation.
+    #[inline]
     fn decay(&self, s: f64) -> (f64, f64) {
         if self.tau == 0.0 {
             (0.0, 1.0)
         } else {
-            let x = -s / self.tau;
-            (x.exp(), -x.exp_m1())
+            lag_decay(s, self.tau)
         }
     }
 
+    #[inline]
     fn omega(&self, s: f64) -> f64 {
         self.wc + self.d * self.decay(s).0
     }
 
     /// Integral over [0, s] of E^k, k = 1, 2, 3: tau (1 - E^k) / k (0 for tau = 0).
+    #[inline]
     fn int_pow(&self, s: f64, k: i32) -> f64 {
         if self.tau == 0.0 {
             return 0.0;
@@ -129,6 +131,7 @@ impl Rotor {
     }
 
     /// Double integral over [0, s] of E^k: tau (s - tau (1 - E^k)/k) / k.
+    #[inline]
     fn int2_pow(&self, s: f64, k: i32) -> f64 {
         if self.tau == 0.0 {
             return 0.0;
@@ -150,6 +153,7 @@ struct Motion {
 
 impl Motion {
     /// The motion with rotor speed `rotor`, `c` = n K_a / m and gravity `g`.
+    #[inline]
     fn new(c: f64, g: f64, rotor: Rotor) -> Self {
         Motion {
             rotor,
@@ -159,12 +163,14 @@ impl Motion {
         }
     }
 
+    #[inline]
     fn accel(&self, s: f64) -> f64 {
         let e = self.rotor.decay(s).0;
         self.a0 + e * (self.a1 + e * self.a2)
     }
 
     /// (z, vz) after `s` seconds of free flight from (z0, v0).
+    #[inline]
     fn advance(&self, z0: f64, v0: f64, s: f64) -> (f64, f64) {
         let r = &self.rotor;
         let v = v0 + self.a0 * s + self.a1 * r.int_pow(s, 1) + self.a2 * r.int_pow(s, 2);
@@ -173,6 +179,7 @@ impl Motion {
     }
 
     /// First s in (0, span] where z reaches 0 descending, if any.
+    #[inline]
     fn touchdown(&self, z0: f64, v0: f64, span: f64) -> Option<f64> {
         if self.rotor.tau == 0.0 {
             return first_root_quadratic(0.5 * self.a0, v0, z0, span);
@@ -194,8 +201,34 @@ impl Motion {
     }
 }
 
+/// [`Rotor::decay`] of a motor lag `tau` > 0. Out of line: inlined, the compiler evaluates
+/// the exponential before the `tau == 0` test (it may, the intrinsic has no side effects), so the
+/// static motor map would pay for one exp per step it does not use.
+#[inline(never)]
+fn lag_decay(s: f64, tau: f64) -> (f64, f64) {
+    let x = -s / tau;
+    (x.exp(), -x.exp_m1())
+}
+
+/// Touchdown of state `s` with velocity `vz`, `after` seconds into the current step.
+#[inline]
+fn land(s: &mut PlantState, vz: f64, after: f64) {
+    s.z = 0.0;
+    s.vz = 0.0;
+    s.on_ground = true;
+    s.touchdown_speed = (-vz).max(0.0);
+    s.touchdown_time = Some(s.t + after);
+}
+
+/// The overflow refusal of [`Plant::advance`] (out of line: the step's common path only tests).
+#[cold]
+fn overflow(h: f64, next: &PlantState) -> Error {
+    Error::Infeasible(format!("the step of {h} s overflows: {next:?}"))
+}
+
 /// Smallest root s in (0, span] of a s^2 + b s + c = 0 with c >= 0 (the descending crossing),
 /// by the cancellation-free quadratic formula.
+#[inline]
 fn first_root_quadratic(a: f64, b: f64, c: f64, span: f64) -> Option<f64> {
     // On [0, span], a s^2 + b s + c >= c - |b| span - |a| span^2. Clearly above zero (the
     // common case, a step in flight well above the ground), it has no root there, and the
@@ -302,16 +335,19 @@ impl Plant {
     }
 
     /// The vehicle.
+    #[inline]
     pub fn vehicle(&self) -> &Vehicle {
         &self.vehicle
     }
 
     /// The current state.
+    #[inline]
     pub fn state(&self) -> &PlantState {
         &self.state
     }
 
     /// The rotor-speed command [rad/s] that thrust `thrust_cmd` [N] saturates to.
+    #[inline]
     pub fn omega_command(&self, thrust_cmd: f64) -> f64 {
         let v = &self.vehicle;
         // Vehicle::omega_at_thrust with its constant computed once.
@@ -320,77 +356,99 @@ impl Plant {
             .clamp(v.omega_min, v.omega_max)
     }
 
-    /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds and advances the state.
+    /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds, advances the state and
+    /// returns the outputs then ([`Plant::advance`] and [`Plant::output`]).
+    #[inline]
     pub fn step(&mut self, thrust_cmd: f64, h: f64) -> Result<PlantOutput> {
+        self.advance(thrust_cmd, h)?;
+        Ok(self.output())
+    }
+
+    /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds and advances the state.
+    /// A step whose result is not finite (a legal but huge `h` overflows the closed forms)
+    /// fails and leaves the plant as it was, so every output stays finite.
+    #[inline]
+    pub fn advance(&mut self, thrust_cmd: f64, h: f64) -> Result<()> {
         if !thrust_cmd.is_finite() {
             return Err(Error::range("thrust_cmd", thrust_cmd, "must be finite (N)"));
         }
         if !(h.is_finite() && h > 0.0) {
             return Err(Error::range("h", h, "step size must be finite and > 0 s"));
         }
+        // Stepped in place, with a copy to go back to: building the new state in a local and
+        // copying it over stalls on the copy (store forwarding, measured with perf).
+        let before = self.state;
+        self.advance_state(thrust_cmd, h);
+        let s = &self.state;
+        // The other outputs are functions of omega, which stays within the rotor range.
+        let finite = [s.t, s.z, s.vz, s.omega, s.energy, s.touchdown_speed]
+            .iter()
+            .all(|x| x.is_finite());
+        if !finite {
+            let failed = std::mem::replace(&mut self.state, before);
+            return Err(overflow(h, &failed));
+        }
+        Ok(())
+    }
+
+    /// Holds `thrust_cmd` [N] for `h` seconds (both finite, `h` > 0): the state then.
+    #[inline]
+    fn advance_state(&mut self, thrust_cmd: f64, h: f64) {
         let v = self.vehicle;
         let wc = self.omega_command(thrust_cmd);
+        let s = &mut self.state;
         let mut rotor = Rotor {
             wc,
-            d: if v.tau_motor == 0.0 { 0.0 } else { self.state.omega - wc },
+            d: if v.tau_motor == 0.0 { 0.0 } else { s.omega - wc },
             tau: v.tau_motor,
         };
         let k = self.derived;
-        self.state.energy += Self::energy(k.power_coefficient, &rotor, h);
+        s.energy += Self::energy(k.power_coefficient, &rotor, h);
         let mut left = h;
         // At most: flight -> touchdown -> rest -> lift-off -> flight.
         for _ in 0..4 {
             if left <= 0.0 {
                 break;
             }
-            let s = if self.state.on_ground {
+            let span = if s.on_ground {
                 match Self::lift_off(&rotor, k.hover_omega, left) {
-                    Some(s) => {
-                        self.state.on_ground = false;
-                        s
+                    Some(span) => {
+                        s.on_ground = false;
+                        span
                     }
                     None => left,
                 }
             } else {
                 let motion = Motion::new(k.accel_per_omega2, v.g, rotor);
-                match motion.touchdown(self.state.z, self.state.vz, left) {
-                    Some(s) => {
-                        let (_, vz) = motion.advance(self.state.z, self.state.vz, s);
-                        self.land(vz, h - left + s);
-                        s
+                match motion.touchdown(s.z, s.vz, left) {
+                    Some(span) => {
+                        let (_, vz) = motion.advance(s.z, s.vz, span);
+                        land(s, vz, h - left + span);
+                        span
                     }
                     None => {
-                        let (z, vz) = motion.advance(self.state.z, self.state.vz, left);
+                        let (z, vz) = motion.advance(s.z, s.vz, left);
                         if z < 0.0 {
                             // A crossing lost to rounding (only with extreme inputs): land at the end.
-                            self.land(vz, h);
+                            land(s, vz, h);
                         } else {
-                            self.state.z = z;
-                            self.state.vz = vz;
+                            s.z = z;
+                            s.vz = vz;
                         }
                         left
                     }
                 }
             };
-            let omega = rotor.omega(s);
+            let omega = rotor.omega(span);
             rotor.d = if v.tau_motor == 0.0 { 0.0 } else { omega - wc };
-            left -= s;
+            left -= span;
         }
-        self.state.omega = rotor.omega(0.0);
-        self.state.t += h;
-        Ok(self.output())
-    }
-
-    /// Touchdown with velocity `vz`, `after` seconds into the current step.
-    fn land(&mut self, vz: f64, after: f64) {
-        self.state.z = 0.0;
-        self.state.vz = 0.0;
-        self.state.on_ground = true;
-        self.state.touchdown_speed = (-vz).max(0.0);
-        self.state.touchdown_time = Some(self.state.t + after);
+        s.omega = rotor.omega(0.0);
+        s.t += h;
     }
 
     /// The outputs for the current state.
+    #[inline]
     pub fn output(&self) -> PlantOutput {
         let v = &self.vehicle;
         let s = &self.state;
@@ -412,6 +470,7 @@ impl Plant {
     }
 
     /// Energy [J] over [0, h]: the integral of c (wc + d E)^3.
+    #[inline]
     fn energy(power_coefficient: f64, r: &Rotor, h: f64) -> f64 {
         let (wc, d) = (r.wc, r.d);
         let integral = wc.powi(3) * h
@@ -422,6 +481,7 @@ impl Plant {
     }
 
     /// When, within `span`, a resting vehicle's thrust first exceeds its weight.
+    #[inline]
     fn lift_off(r: &Rotor, hover: f64, span: f64) -> Option<f64> {
         let w0 = r.omega(0.0);
         if w0 > hover {
@@ -448,6 +508,17 @@ mod tests {
             x ^= x << 17;
             (x >> 11) as f64 / (1u64 << 53) as f64
         }
+    }
+
+    #[test]
+    fn a_step_that_overflows_fails_and_keeps_the_state() {
+        let mut p = Plant::new(Vehicle::rolling_spider(), 2.0, 0.0).expect("plant");
+        p.step(0.7, 0.005).expect("a normal step");
+        let before = p.clone();
+        let err = p.step(0.7, 1e300).expect_err("energy overflows");
+        assert!(err.to_string().contains("overflows"), "{err}");
+        assert_eq!(p, before);
+        assert!(p.step(0.7, 0.005).is_ok());
     }
 
     #[test]

@@ -206,6 +206,7 @@ impl Kalman {
     /// One reading: predict over `ts` with the previous acceleration, then update with the
     /// sonar `y` unless it lies further than `outlier_max` from the prediction. Returns whether
     /// the reading was used.
+    #[inline]
     pub fn process(&mut self, r: Reading, ts: f64, q: f64, rm: f64, outlier_max: f64) -> bool {
         let a = Matrix2::new(1.0, ts, 0.0, 1.0);
         let b = Vector2::new(0.5 * ts * ts, ts);
@@ -228,33 +229,55 @@ impl Kalman {
     }
 }
 
-/// Seeded Gaussian noise: ChaCha8 and Box-Muller (see the module docs).
-#[derive(Debug, Clone, PartialEq)]
+/// Pairs [`Noise`] draws ahead: the draws of a block are independent, so the processor
+/// overlaps their logarithms, square roots and sines, which one draw at a time it runs back to
+/// back (the noise draw was the largest cost of a sensing step, measured with perf).
+const AHEAD: usize = 32;
+
+/// Seeded Gaussian noise: ChaCha8 and Box-Muller (see the module docs). Draws are made in
+/// blocks of [`AHEAD`] pairs; every pair is computed from the same two uniforms with the same
+/// operations as one at a time, so the numbers do not depend on the blocking.
+#[derive(Debug, Clone)]
 pub struct Noise {
     rng: ChaCha8Rng,
+    /// Pairs drawn ahead; the next one is `ahead[next]` (none left when `next == AHEAD`).
+    ahead: [(f64, f64); AHEAD],
+    next: usize,
 }
+
+/// 32-bit words of the generator's stream one pair takes (two `next_u64`).
+const WORDS_PER_PAIR: u128 = 4;
 
 impl Noise {
     /// The generator for `seed`, at its start.
     pub fn new(seed: u64) -> Self {
-        Noise {
-            rng: ChaCha8Rng::seed_from_u64(seed),
-        }
+        Self::from_rng(ChaCha8Rng::seed_from_u64(seed))
     }
 
     /// The generator for `seed` after `word_pos` 32-bit words ([`Noise::word_pos`]).
     pub fn at(seed: u64, word_pos: u128) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_word_pos(word_pos);
-        Noise { rng }
+        Self::from_rng(rng)
     }
 
-    /// The generator's position in its stream [32-bit words].
+    fn from_rng(rng: ChaCha8Rng) -> Self {
+        Noise {
+            rng,
+            ahead: [(0.0, 0.0); AHEAD],
+            next: AHEAD,
+        }
+    }
+
+    /// The position in the stream of the next pair [32-bit words] (the pairs drawn ahead are
+    /// not counted as taken).
     pub fn word_pos(&self) -> u128 {
-        self.rng.get_word_pos()
+        let unused = (AHEAD - self.next) as u128 * WORDS_PER_PAIR;
+        self.rng.get_word_pos().wrapping_sub(unused)
     }
 
     /// A uniform number in [0, 1) with 53 random bits.
+    #[inline]
     fn uniform(&mut self) -> f64 {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
@@ -262,13 +285,40 @@ impl Noise {
     /// Two independent standard normal numbers (Box-Muller, `libm`). The sine and cosine
     /// come from one `libm::sincos`, which shares the argument reduction and the kernels of
     /// `libm::sin` and `libm::cos` and returns their bits (tested in this module).
+    #[inline]
     pub fn pair(&mut self) -> (f64, f64) {
-        let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
-        let u2 = self.uniform();
-        let radius = libm::sqrt(-2.0 * libm::log(u1));
-        let angle = 2.0 * std::f64::consts::PI * u2;
-        let (sin, cos) = libm::sincos(angle);
-        (radius * cos, radius * sin)
+        if self.next == AHEAD {
+            self.draw_ahead();
+        }
+        let p = self.ahead[self.next];
+        self.next += 1;
+        p
+    }
+
+    /// Draws the next [`AHEAD`] pairs.
+    #[inline(never)]
+    fn draw_ahead(&mut self) {
+        let mut uniforms = [(0.0, 0.0); AHEAD];
+        for u in &mut uniforms {
+            let u1 = 1.0 - self.uniform(); // (0, 1]: ln is finite
+            *u = (u1, self.uniform());
+        }
+        for (slot, (u1, u2)) in self.ahead.iter_mut().zip(uniforms) {
+            let radius = libm::sqrt(-2.0 * libm::log(u1));
+            let angle = 2.0 * std::f64::consts::PI * u2;
+            let (sin, cos) = libm::sincos(angle);
+            *slot = (radius * cos, radius * sin);
+        }
+        self.next = 0;
+    }
+}
+
+impl PartialEq for Noise {
+    /// The same stream at the same position (however many pairs each has drawn ahead).
+    fn eq(&self, other: &Self) -> bool {
+        self.rng.get_seed() == other.rng.get_seed()
+            && self.rng.get_stream() == other.rng.get_stream()
+            && self.word_pos() == other.word_pos()
     }
 }
 
@@ -335,12 +385,14 @@ impl Sensing {
     }
 
     /// The current output (after [`Sensing::new`]: the exact initial state).
+    #[inline]
     pub fn output(&self) -> SensingOutput {
         self.out
     }
 
     /// The raw sensors sampling the true altitude `z` [m] and acceleration `az` [m/s^2]:
     /// noise added, then the sonar floored at `sonar_min`.
+    #[inline]
     pub fn read(&mut self, z: f64, az: f64) -> Reading {
         let c = &self.config;
         let (nz, na) = if c.noise { self.noise.pair() } else { (0.0, 0.0) };
@@ -353,6 +405,7 @@ impl Sensing {
     /// One sample period: reads the plant's true `z` [m] and `az` [m/s^2] (at the start of the
     /// period), and returns the output at its end (see the module docs). A non-finite input
     /// is refused and leaves the chain unchanged.
+    #[inline]
     pub fn step(&mut self, z: f64, az: f64) -> Result<SensingOutput> {
         if !z.is_finite() {
             return Err(Error::range("z", z, "must be finite m"));

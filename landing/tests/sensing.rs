@@ -175,6 +175,26 @@ fn same_seed_same_noise_other_seed_other_noise() {
 }
 
 #[test]
+fn the_position_counts_pairs_taken_not_pairs_drawn_ahead() {
+    // The generator draws pairs in blocks; its position, and a generator resumed there, must
+    // not see the blocking: resuming mid-block continues with the same pairs.
+    for taken in [0usize, 1, 31, 32, 33, 100] {
+        let mut n = Noise::new(5);
+        for _ in 0..taken {
+            n.pair();
+        }
+        assert_eq!(n.word_pos(), 4 * taken as u128, "after {taken} pairs");
+        let mut resumed = Noise::at(5, n.word_pos());
+        assert_eq!(resumed, n, "after {taken} pairs");
+        for k in 0..70 {
+            let (a, b) = (n.pair(), resumed.pair());
+            assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "{taken} + {k}");
+        }
+        assert_ne!(Noise::at(5, n.word_pos() + 4), n);
+    }
+}
+
+#[test]
 fn sincos_is_sin_and_cos_to_the_bit() {
     // Noise::pair takes both from libm::sincos, the draws were made with libm::sin and
     // libm::cos: the same bits for every angle the transform can produce, 2 pi u with u in

@@ -766,12 +766,17 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     let steps = (a.seconds * 2e6) as usize;
     let native_ns = bench::bench_plant_steps(&mut NativeBackend::new(), &s, steps).map_err(fail)?;
     let mut plant_ns = vec![("native".to_string(), native_ns)];
+    let mut empty_ns = Vec::new();
     for v in ["2.0", "3.0"] {
         let set = FmuSet::from_dir(&root.join(v)).map_err(|e| fail(e.into()))?;
         let mut b = FmuBackend::new(&set).map_err(fail)?;
         plant_ns.push((
             format!("fmu {v}"),
             bench::bench_plant_steps(&mut b, &s, steps / 5).map_err(fail)?,
+        ));
+        empty_ns.push((
+            format!("fmu {v}"),
+            bench::bench_empty_calls(&mut b, &s, steps / 5).map_err(fail)?,
         ));
     }
     let mut grid = Vec::new();
@@ -798,14 +803,18 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
                 serde_json::json!({"backend": b, "ns_per_step": ns.ns_per_step, "cpu_ns_per_step": ns.cpu_ns_per_step})
             })
             .collect();
+        let empty: Vec<_> = empty_ns
+            .iter()
+            .map(|(b, ns)| serde_json::json!({"backend": b, "ns_per_call": ns.ns_per_step, "cpu_ns_per_call": ns.cpu_ns_per_step}))
+            .collect();
         println!(
             "{}",
             json(
-                &serde_json::json!({"plant_step": plant, "evaluations": evals, "tune": threads, "same_gains": same, "grid": grid})
+                &serde_json::json!({"plant_step": plant, "empty_call": empty, "evaluations": evals, "tune": threads, "same_gains": same, "grid": grid})
             )?
         );
     } else {
-        println!("plant step (set thrust_cmd, doStep, get outputs): wall time, CPU time");
+        println!("plant step (set thrust_cmd, doStep, get z, vz, az): wall time, CPU time");
         for (b, ns) in &plant_ns {
             let cpu = ns.cpu_ns_per_step.zip(native_ns.cpu_ns_per_step);
             println!(
@@ -813,6 +822,14 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
                 ns.ns_per_step,
                 ns.ns_per_step / native_ns.ns_per_step,
                 cpu.map_or("-".to_string(), |(c, n)| format!("{c:>8.1} ns {:>6.1}x native", c / n))
+            );
+        }
+        println!("\nC call doing no work (get of no variables): wall time, CPU time");
+        for (b, ns) in &empty_ns {
+            println!(
+                "{b:>8} {:>8.1} ns   {}",
+                ns.ns_per_step,
+                ns.cpu_ns_per_step.map_or("-".to_string(), |c| format!("{c:>8.1} ns"))
             );
         }
         println!();

@@ -7,6 +7,7 @@
 //! waited for a core, the CPU time only what it ran.
 
 use crate::error::{Error, Result};
+use crate::fmu::FmuBackend;
 use crate::objective::Evaluator;
 use crate::scenario::Scenario;
 use crate::sim::Backend;
@@ -138,8 +139,8 @@ pub fn bench_tune_threads(ev: &Evaluator, opts: &TuneOptions, threads: &[usize])
     Ok((out, same))
 }
 
-/// Nanoseconds per plant step, in wall time and in this thread's CPU time (None where the OS
-/// does not tell).
+/// Nanoseconds per plant step (or per call, [`bench_empty_calls`]), in wall time and in this
+/// thread's CPU time (None where the OS does not tell).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StepBench {
     /// Wall time per step [ns].
@@ -148,8 +149,9 @@ pub struct StepBench {
     pub cpu_ns_per_step: Option<f64>,
 }
 
-/// The time per plant step on `backend`: set the thrust input, step, read every output (for
-/// the FMU backend: fmi2SetReal/fmi3SetFloat64 + doStep + the output gets, through the C API).
+/// The time per plant step on `backend` as the loop makes it every period: set the thrust
+/// input, step, read z, vz and az (for the FMU backend: fmi2SetReal/fmi3SetFloat64 + doStep +
+/// one get, through the C API; natively `landing::Plant::step`, which computes every output).
 /// The plant hovers at the scenario's h_start (hover thrust) for `steps` periods.
 pub fn bench_plant_steps(backend: &mut dyn Backend, scenario: &Scenario, steps: usize) -> Result<StepBench> {
     if steps == 0 {
@@ -169,6 +171,26 @@ pub fn bench_plant_steps(backend: &mut dyn Backend, scenario: &Scenario, steps: 
     Ok(StepBench {
         ns_per_step: per_step(wall),
         cpu_ns_per_step: cpu.map(per_step),
+    })
+}
+
+/// The time per C call that does no work ([`FmuBackend::empty_call`]) on an initialised
+/// backend: the floor under every call of the loop (`calls` of them, in [`StepBench`]'s
+/// per-step fields).
+pub fn bench_empty_calls(backend: &mut FmuBackend, scenario: &Scenario, calls: usize) -> Result<StepBench> {
+    if calls == 0 {
+        return Err(Error::invalid("calls", calls, "must be >= 1"));
+    }
+    backend.start(scenario, &Gains::pd(0.0, 0.0), scenario.sensor.seed)?;
+    let clock = Stopwatch::start();
+    for _ in 0..calls {
+        backend.empty_call()?;
+    }
+    let (wall, cpu) = clock.read();
+    let per_call = |s: f64| s * 1e9 / calls as f64;
+    Ok(StepBench {
+        ns_per_step: per_call(wall),
+        cpu_ns_per_step: cpu.map(per_call),
     })
 }
 

@@ -16,7 +16,7 @@
 
 use crate::error::{Error, Result};
 use crate::scenario::{Scenario, SensingMode};
-use crate::sim::{Backend, BackendInfo, FmuInfo, ReferenceOutput, Started};
+use crate::sim::{Backend, BackendInfo, Estimate, FmuInfo, Kinematics, Started};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
 use fmi::schema::traits::FmiModelDescription;
@@ -534,13 +534,13 @@ struct ReferenceVars {
     t_start: Var,
     beta: Var,
     t_land: Var,
-    /// z_ref, vz_ref, az_ref, thrust_ff (one get call per period).
-    reals: [u32; 4],
+    /// z_ref, vz_ref, thrust_ff (one get call per period).
+    reals: [u32; 3],
     duration: Var,
     vehicle: VehicleVars,
 }
 
-const REFERENCE_SPECS: [Spec; 11] = [
+const REFERENCE_SPECS: [Spec; 10] = [
     spec("profile", "parameter", INT, None),
     spec("h_start", "parameter", REAL, Some("m")),
     spec("h_end", "parameter", REAL, Some("m")),
@@ -549,7 +549,6 @@ const REFERENCE_SPECS: [Spec; 11] = [
     spec("t_land", "parameter", REAL, Some("s")),
     spec("z_ref", "output", REAL, Some("m")),
     spec("vz_ref", "output", REAL, Some("m/s")),
-    spec("az_ref", "output", REAL, Some("m/s2")),
     spec("thrust_ff", "output", REAL, Some("N")),
     spec("duration", "calculatedParameter", REAL, Some("s")),
 ];
@@ -567,8 +566,8 @@ impl ReferenceVars {
             t_start: v[3],
             beta: v[4],
             t_land: v[5],
-            reals: [v[6].vr, v[7].vr, v[8].vr, v[9].vr],
-            duration: v[10],
+            reals: [v[6].vr, v[7].vr, v[8].vr],
+            duration: v[9],
             vehicle: VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?,
         })
     }
@@ -581,8 +580,10 @@ struct SensingVars {
     /// z, az: the inputs each step samples (one set call per period; `vz` is read only at
     /// initialisation, so the loop does not set it again).
     sampled: [u32; 2],
-    /// z_sonar, az_imu, z_est, vz_est (one get call).
+    /// z_sonar, az_imu, z_est, vz_est (one get call, for a trace).
     outputs: [u32; 4],
+    /// z_est, vz_est (one get call per period).
+    estimate: [u32; 2],
     /// sample_time, sonar_noise, sonar_min, accel_noise, kf_q, kf_r, outlier_max.
     reals: [Var; 7],
     delay: Var,
@@ -620,6 +621,7 @@ impl SensingVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr],
             sampled: [v[0].vr, v[2].vr],
             outputs: [v[3].vr, v[4].vr, v[5].vr, v[6].vr],
+            estimate: [v[5].vr, v[6].vr],
             reals: [v[7], v[8], v[9], v[10], v[11], v[12], v[13]],
             delay: v[14],
             seed: v[15],
@@ -1124,6 +1126,13 @@ impl fmt::Debug for FmuBackend {
 }
 
 impl FmuBackend {
+    /// One get of no variables from the plant (fmi2GetReal / fmi3GetFloat64 with nvr = 0):
+    /// the fixed cost of a C call through the `fmi` crate and the export layer's instance and
+    /// state checks, with no value to move (`autotuner bench`).
+    pub fn empty_call(&mut self) -> Result<()> {
+        self.plant.get_reals(&[], &mut [])
+    }
+
     /// Instantiates the FMUs of `set` (co-simulation, logging off).
     pub fn new(set: &FmuSet) -> Result<Self> {
         let s = &set.0;
@@ -1245,14 +1254,13 @@ impl FmuBackend {
         })
     }
 
-    fn read_reference(&mut self) -> Result<ReferenceOutput> {
-        let mut x = [0.0; 4];
+    fn read_reference(&mut self) -> Result<Reference> {
+        let mut x = [0.0; 3];
         self.reference.get_reals(&self.rv.reals, &mut x)?;
-        Ok(ReferenceOutput {
+        Ok(Reference {
             z: x[0],
             vz: x[1],
-            az: x[2],
-            thrust_ff: x[3],
+            thrust_ff: x[2],
         })
     }
 }
@@ -1330,21 +1338,36 @@ impl Backend for FmuBackend {
         })
     }
 
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<ReferenceOutput> {
+    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference> {
         self.reference.do_step(t, h)?;
         self.read_reference()
     }
 
-    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<PlantOutput> {
-        let u = self.pv.thrust_cmd;
-        self.plant.set_real(u, thrust_cmd)?;
+    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics> {
+        self.plant.set_real(self.pv.thrust_cmd, thrust_cmd)?;
         self.plant.do_step(t, h)?;
+        let mut x = [0.0; REQUIRED_OUTPUTS];
+        self.plant.get_reals(&self.pv.reals[..REQUIRED_OUTPUTS], &mut x)?;
+        Ok(Kinematics {
+            z: x[0],
+            vz: x[1],
+            az: x[2],
+        })
+    }
+
+    fn plant_output(&mut self) -> Result<PlantOutput> {
         self.read_plant()
     }
 
-    fn step_sensing(&mut self, t: f64, h: f64, p: &PlantOutput) -> Result<SensingOutput> {
-        self.sensing.set_reals(&self.sv.sampled, &[p.z, p.az])?;
+    fn step_sensing(&mut self, t: f64, h: f64, z: f64, az: f64) -> Result<Estimate> {
+        self.sensing.set_reals(&self.sv.sampled, &[z, az])?;
         self.sensing.do_step(t, h)?;
+        let mut x = [0.0; 2];
+        self.sensing.get_reals(&self.sv.estimate, &mut x)?;
+        Ok(Estimate { z: x[0], vz: x[1] })
+    }
+
+    fn sensing_output(&mut self) -> Result<SensingOutput> {
         self.read_sensing()
     }
 

@@ -46,26 +46,45 @@ use std::sync::Arc;
 /// The settling band around `h_end` [m] (Table 1's 0.01 m).
 pub const SETTLING_BAND: f64 = 0.01;
 
-/// The reference's outputs at one communication point.
+/// What the loop reads of the plant every period: the sensing chain samples z and az, the
+/// score and the ideal loop's measurement use z and vz. The other outputs are read only when a
+/// trace is recorded, when the plant is at ground level (z <= 0: whether it rests there) and at
+/// the end of a run ([`Backend::plant_output`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ReferenceOutput {
-    /// z_ref [m].
+pub struct Kinematics {
+    /// Altitude [m].
     pub z: f64,
-    /// vz_ref [m/s].
+    /// Vertical velocity [m/s].
     pub vz: f64,
-    /// az_ref [m/s^2].
+    /// Vertical acceleration [m/s^2].
     pub az: f64,
-    /// m (az_ref + g) [N].
-    pub thrust_ff: f64,
 }
 
-impl From<landing::Sample> for ReferenceOutput {
-    fn from(s: landing::Sample) -> Self {
-        ReferenceOutput {
-            z: s.z,
-            vz: s.vz,
-            az: s.az,
-            thrust_ff: s.thrust_ff,
+impl From<&PlantOutput> for Kinematics {
+    fn from(p: &PlantOutput) -> Self {
+        Kinematics {
+            z: p.z,
+            vz: p.vz,
+            az: p.az,
+        }
+    }
+}
+
+/// What the controller reads of the sensing chain every period (the sonar and accelerometer
+/// readings are read only for a trace, [`Backend::sensing_output`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// z_est [m].
+    pub z: f64,
+    /// vz_est [m/s].
+    pub vz: f64,
+}
+
+impl From<&SensingOutput> for Estimate {
+    fn from(s: &SensingOutput) -> Self {
+        Estimate {
+            z: s.z_est,
+            vz: s.vz_est,
         }
     }
 }
@@ -74,7 +93,7 @@ impl From<landing::Sample> for ReferenceOutput {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Started {
     /// Reference outputs at t = 0.
-    pub reference: ReferenceOutput,
+    pub reference: Reference,
     /// Plant outputs at t = 0.
     pub plant: PlantOutput,
     /// Sensing outputs at t = 0 (realistic loop only).
@@ -119,13 +138,17 @@ pub trait Backend {
     /// ([`Scenario::pid`] with `gains`), and in the realistic loop the sensing chain with noise
     /// seed `seed`, started from the plant's initial outputs; returns their outputs at t = 0.
     fn start(&mut self, scenario: &Scenario, gains: &Gains, seed: u64) -> Result<Started>;
-    /// Steps the reference over `[t, t + h]`; its outputs at `t + h`.
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<ReferenceOutput>;
-    /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its outputs at `t + h`.
-    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<PlantOutput>;
-    /// Steps the sensing chain over `[t, t + h]` holding the plant's outputs `plant` at `t`;
-    /// its outputs at `t + h` (realistic loop only).
-    fn step_sensing(&mut self, t: f64, h: f64, plant: &PlantOutput) -> Result<SensingOutput>;
+    /// Steps the reference over `[t, t + h]`; its outputs at `t + h` (z_ref, vz_ref, thrust_ff).
+    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference>;
+    /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its z, vz, az at `t + h`.
+    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics>;
+    /// Every output of the plant now (after `start` or the last step).
+    fn plant_output(&mut self) -> Result<PlantOutput>;
+    /// Steps the sensing chain over `[t, t + h]` holding the plant's altitude `z` [m] and
+    /// acceleration `az` [m/s^2] at `t`; its estimate at `t + h` (realistic loop only).
+    fn step_sensing(&mut self, t: f64, h: f64, z: f64, az: f64) -> Result<Estimate>;
+    /// Every output of the sensing chain now (realistic loop only).
+    fn sensing_output(&mut self) -> Result<SensingOutput>;
     /// Steps the controller over `[t, t + h]` holding the reference `r` and the measured
     /// altitude `z` [m] and velocity `vz` [m/s] at `t`; its command at `t + h` [N].
     fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64>;
@@ -169,6 +192,8 @@ pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
     plant: Option<landing::Plant>,
+    /// The plant's outputs after the last step.
+    plant_out: Option<PlantOutput>,
     sensing: Option<Sensing>,
     pid: Option<Pid>,
     t: f64,
@@ -185,6 +210,7 @@ impl NativeBackend {
         NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             plant: None,
+            plant_out: None,
             sensing: None,
             pid: None,
             t: 0.0,
@@ -192,10 +218,7 @@ impl NativeBackend {
     }
 
     fn profile(&self) -> Result<&Arc<dyn Profile>> {
-        self.profile.as_ref().map(|(_, p)| p).ok_or_else(|| Error::Simulation {
-            t: self.t,
-            reason: "native backend stepped before start".into(),
-        })
+        self.profile.as_ref().map(|(_, p)| p).ok_or_else(|| not_started(self.t))
     }
 }
 
@@ -215,6 +238,7 @@ impl Backend for NativeBackend {
         let plant = landing::Plant::new(scenario.plant_vehicle(), scenario.h_start, 0.0)?;
         let out = plant.output();
         self.plant = Some(plant);
+        self.plant_out = Some(out);
         self.sensing = match scenario.sensing {
             SensingMode::Realistic => Some(Sensing::new(scenario.sensor_for(seed), out.z, out.vz, out.az)?),
             SensingMode::Ideal => None,
@@ -231,33 +255,52 @@ impl Backend for NativeBackend {
         })
     }
 
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<ReferenceOutput> {
+    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference> {
         self.t = t + h;
         Ok(self.profile()?.sample(t + h).into())
     }
 
-    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<PlantOutput> {
-        let plant = self.plant.as_mut().ok_or_else(|| Error::Simulation {
-            t,
-            reason: "native backend stepped before start".into(),
-        })?;
-        Ok(plant.step(thrust_cmd, h)?)
+    fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics> {
+        let plant = self.plant.as_mut().ok_or_else(|| not_started(t))?;
+        plant.advance(thrust_cmd, h)?;
+        let out = plant.output();
+        self.plant_out = Some(out);
+        Ok(Kinematics::from(&out))
     }
 
-    fn step_sensing(&mut self, t: f64, _h: f64, p: &PlantOutput) -> Result<SensingOutput> {
-        let sensing = self.sensing.as_mut().ok_or_else(|| Error::Simulation {
-            t,
-            reason: "native backend: no sensing chain in this loop".into(),
-        })?;
-        Ok(sensing.step(p.z, p.az)?)
+    fn plant_output(&mut self) -> Result<PlantOutput> {
+        self.plant_out.ok_or_else(|| not_started(self.t))
+    }
+
+    fn step_sensing(&mut self, t: f64, _h: f64, z: f64, az: f64) -> Result<Estimate> {
+        let sensing = self.sensing.as_mut().ok_or_else(|| no_sensing(t))?;
+        Ok(Estimate::from(&sensing.step(z, az)?))
+    }
+
+    fn sensing_output(&mut self) -> Result<SensingOutput> {
+        let t = self.t;
+        self.sensing.as_ref().map(Sensing::output).ok_or_else(|| no_sensing(t))
     }
 
     fn step_controller(&mut self, t: f64, _h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64> {
-        let pid = self.pid.as_mut().ok_or_else(|| Error::Simulation {
-            t,
-            reason: "native backend stepped before start".into(),
-        })?;
+        let pid = self.pid.as_mut().ok_or_else(|| not_started(t))?;
         Ok(pid.update(r, z, vz))
+    }
+}
+
+#[cold]
+fn not_started(t: f64) -> Error {
+    Error::Simulation {
+        t,
+        reason: "native backend stepped before start".into(),
+    }
+}
+
+#[cold]
+fn no_sensing(t: f64) -> Error {
+    Error::Simulation {
+        t,
+        reason: "native backend: no sensing chain in this loop".into(),
     }
 }
 
@@ -310,7 +353,7 @@ impl Trace {
         }
     }
 
-    fn push(&mut self, t: f64, r: &ReferenceOutput, p: &PlantOutput, m: &Measured, u: f64) {
+    fn push(&mut self, t: f64, r: &Reference, p: &PlantOutput, m: &Measured, z_sonar: f64, u: f64) {
         self.t.push(t);
         self.z_ref.push(r.z);
         self.z.push(p.z);
@@ -318,7 +361,7 @@ impl Trace {
         self.vz.push(p.vz);
         self.z_meas.push(m.z);
         self.vz_meas.push(m.vz);
-        self.z_sonar.push(m.z_sonar);
+        self.z_sonar.push(z_sonar);
         self.thrust_cmd.push(u);
         self.thrust.push(p.thrust);
         self.energy.push(p.energy);
@@ -499,21 +542,23 @@ impl Scorer {
         }
     }
 
-    fn push(&mut self, t: f64, r: &ReferenceOutput, p: &PlantOutput) {
-        let e = r.z - p.z;
+    /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` [m], and whether
+    /// the plant rests on the ground.
+    fn push(&mut self, t: f64, z_ref: f64, z: f64, on_ground: bool) {
+        let e = z_ref - z;
         self.integrals.push(t, e);
         self.peak = self.peak.max(e.abs());
-        self.undershoot = self.undershoot.max(self.h_end - p.z);
-        let outside = (p.z - self.h_end).abs() > SETTLING_BAND;
+        self.undershoot = self.undershoot.max(self.h_end - z);
+        let outside = (z - self.h_end).abs() > SETTLING_BAND;
         if outside {
             self.settle_from = None;
         } else if self.settle_from.is_none() {
             self.settle_from = Some(t);
         }
-        if self.landing.is_none() && t >= self.t_start && p.z - self.h_end < SETTLING_BAND {
+        if self.landing.is_none() && t >= self.t_start && z - self.h_end < SETTLING_BAND {
             self.landing = Some(t - self.t_start);
         }
-        self.touched |= p.on_ground;
+        self.touched |= on_ground;
     }
 
     fn finish(
@@ -545,46 +590,12 @@ impl Scorer {
     }
 }
 
-/// Plant outputs of zero (the inputs a zero first exchange feeds the sensing chain).
-const ZERO_PLANT: PlantOutput = PlantOutput {
-    z: 0.0,
-    vz: 0.0,
-    az: 0.0,
-    thrust: 0.0,
-    omega: 0.0,
-    power: 0.0,
-    energy: 0.0,
-    on_ground: false,
-    touchdown_speed: 0.0,
-};
-
-/// What the controller measures at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What the controller measures at one instant: the sensing chain's estimate (realistic
+/// loop) or the plant's exact, possibly delayed, state (ideal loop).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Measured {
     z: f64,
     vz: f64,
-    /// The sonar reading (NaN in the ideal loop).
-    z_sonar: f64,
-}
-
-impl Measured {
-    /// The sensing chain's estimate (realistic loop).
-    fn estimate(s: &SensingOutput) -> Self {
-        Measured {
-            z: s.z_est,
-            vz: s.vz_est,
-            z_sonar: s.z_sonar,
-        }
-    }
-
-    /// The plant's exact state (ideal loop: no sonar).
-    fn exact(z: f64, vz: f64) -> Self {
-        Measured {
-            z,
-            vz,
-            z_sonar: f64::NAN,
-        }
-    }
 }
 
 /// Runs the closed loop of `scenario` with `gains` on `backend` with the first noise seed;
@@ -605,8 +616,8 @@ pub fn simulate_seed(
     let dt = scenario.dt;
     let started = backend.start(scenario, gains, seed)?;
     let realistic = scenario.sensing == SensingMode::Realistic;
-    let mut sensed = match (realistic, started.sensing) {
-        (true, Some(s)) => Some(s),
+    let mut estimate = match (realistic, started.sensing) {
+        (true, Some(s)) => Some(Estimate::from(&s)),
         (true, None) => {
             return Err(Error::Simulation {
                 t: 0.0,
@@ -620,7 +631,13 @@ pub fn simulate_seed(
     let u_max = scenario.thrust_limit();
     let mut scorer = Scorer::new(scenario);
     let mut trace = record.then(|| Trace::with_capacity(steps + 1));
-    let (mut r, mut p, mut u) = (started.reference, started.plant, started.thrust_cmd);
+    let (mut r, mut u) = (started.reference, started.thrust_cmd);
+    let mut p = Kinematics::from(&started.plant);
+    // The plant's every output at t, where read: at t = 0, then in every period when recording
+    // and whenever the plant is at ground level (only there can it rest on the ground).
+    let mut full = Some(started.plant);
+    // The sonar reading at t (recorded only; NaN in the ideal loop).
+    let mut z_sonar = started.sensing.map_or(f64::NAN, |s| s.z_sonar);
     // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
     let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
@@ -632,12 +649,12 @@ pub fn simulate_seed(
     let (mut effort, mut chatter, mut saturated) = (0.0, 0.0, 0.0);
     let mut previous_feedback = 0.0;
     for k in 0..steps {
-        let seen = match &sensed {
-            Some(s) => Measured::estimate(s),
+        let seen = match estimate {
+            Some(e) => Measured { z: e.z, vz: e.vz },
             None => {
                 history.push_back((p.z, p.vz));
                 let (z, vz) = history.pop_front().unwrap_or((p.z, p.vz));
-                Measured::exact(z, vz)
+                Measured { z, vz }
             }
         };
         effort += feedback * feedback * dt;
@@ -646,36 +663,25 @@ pub fn simulate_seed(
         if u <= 0.0 || u >= u_max {
             saturated += dt;
         }
-        scorer.push(t, &r, &p);
-        if let Some(tr) = trace.as_mut() {
-            tr.push(t, &r, &p, &seen, u);
+        scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+        if let (Some(tr), Some(f)) = (trace.as_mut(), full.as_ref()) {
+            tr.push(t, &r, f, &seen, z_sonar, u);
         }
         // The inputs held over [t, t + dt]: the outputs at t (zero over a zero first step).
         let (held_u, held_p, held_r, held_m) = if zero_first && k == 0 {
-            (0.0, ZERO_PLANT, Reference::default(), Measured::exact(0.0, 0.0))
+            (0.0, Kinematics::default(), Reference::default(), Measured::default())
         } else {
-            let r = Reference {
-                z: r.z,
-                vz: r.vz,
-                thrust_ff: r.thrust_ff,
-            };
             (u, p, r, seen)
         };
         p = backend.step_plant(t, dt, held_u).map_err(|e| at(t, e))?;
-        if sensed.is_some() {
-            sensed = Some(backend.step_sensing(t, dt, &held_p).map_err(|e| at(t, e))?);
+        if let Some(e) = estimate.as_mut() {
+            *e = backend.step_sensing(t, dt, held_p.z, held_p.az).map_err(|e| at(t, e))?;
         }
         u = backend
             .step_controller(t, dt, &held_r, held_m.z, held_m.vz)
             .map_err(|e| at(t, e))?;
         if !u.is_finite() {
-            return Err(Error::Simulation {
-                t,
-                reason: format!(
-                    "non-finite thrust command {u} (measured z = {}, vz = {})",
-                    seen.z, seen.vz
-                ),
-            });
+            return Err(non_finite_command(t, u, &seen));
         }
         feedback = u - match scenario.controller.feedforward {
             Feedforward::Hover => hover,
@@ -683,17 +689,40 @@ pub fn simulate_seed(
         };
         r = backend.step_reference(t, dt).map_err(|e| at(t, e))?;
         t += dt;
+        full = if record || p.z <= 0.0 {
+            Some(backend.plant_output().map_err(|e| at(t, e))?)
+        } else {
+            None
+        };
+        if record && realistic {
+            z_sonar = backend.sensing_output().map_err(|e| at(t, e))?.z_sonar;
+        }
     }
-    scorer.push(t, &r, &p);
+    scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+    let last = match full {
+        Some(f) => f,
+        None => backend.plant_output().map_err(|e| at(t, e))?,
+    };
     if let Some(tr) = trace.as_mut() {
-        let newest = sensed.as_ref().map_or(Measured::exact(p.z, p.vz), Measured::estimate);
-        tr.push(t, &r, &p, &newest, u);
+        let newest = estimate.map_or(Measured { z: p.z, vz: p.vz }, |e| Measured { z: e.z, vz: e.vz });
+        tr.push(t, &r, &last, &newest, z_sonar, u);
     }
     let chatter = (chatter / steps as f64).sqrt();
     Ok(Run {
-        metrics: scorer.finish(&p, t, steps, effort, chatter, saturated),
+        metrics: scorer.finish(&last, t, steps, effort, chatter, saturated),
         trace,
     })
+}
+
+#[cold]
+fn non_finite_command(t: f64, u: f64, seen: &Measured) -> Error {
+    Error::Simulation {
+        t,
+        reason: format!(
+            "non-finite thrust command {u} (measured z = {}, vz = {})",
+            seen.z, seen.vz
+        ),
+    }
 }
 
 /// The number of controller periods of a run of `s` over a profile lasting `duration` [s]:

@@ -721,7 +721,8 @@ fn vrs_for(rng: &mut Rng, table: &Table, hostile: bool, ok: impl Fn(&Variable) -
 /// nValues for `nvr` value references: the same, or (FMI 3.0, hostile) one off.
 fn n_values<V: Version>(rng: &mut Rng, nvr: usize, hostile: bool) -> usize {
     if V::N_VALUES && hostile && rng.chance(0.1) {
-        rng.pick(&[nvr + 1, nvr.saturating_sub(1)])
+        // Wrapping: `nvr` may be a huge count (a NULL array claiming usize::MAX items).
+        rng.pick(&[nvr.wrapping_add(1), nvr.saturating_sub(1)])
     } else {
         nvr
     }
