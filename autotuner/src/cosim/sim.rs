@@ -601,13 +601,17 @@ struct Measured {
 /// Runs the closed loop of `scenario` with `gains` on `backend` with the first noise seed;
 /// records the trace when `record` is set. Errors (a refused step, a non-finite command) carry
 /// the time.
-pub fn simulate(backend: &mut dyn Backend, scenario: &Scenario, gains: &Gains, record: bool) -> Result<Run> {
+pub fn simulate<B: Backend + ?Sized>(backend: &mut B, scenario: &Scenario, gains: &Gains, record: bool) -> Result<Run> {
     simulate_seed(backend, scenario, gains, scenario.sensor.seed, record)
 }
 
 /// [`simulate`] with the sensing chain's noise seeded with `seed`.
-pub fn simulate_seed(
-    backend: &mut dyn Backend,
+///
+/// Generic over the backend (`dyn Backend` works too) so that each backend's loop is compiled
+/// with its calls inlined: returned through a `dyn` call, every period's outputs made a round
+/// trip through memory that stalled the loads after it (store forwarding, measured with perf).
+pub fn simulate_seed<B: Backend + ?Sized>(
+    backend: &mut B,
     scenario: &Scenario,
     gains: &Gains,
     seed: u64,
