@@ -112,8 +112,10 @@ class Loop:
         self.omega_max = float(starts["omega_max"])
 
     def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
-            tail=2.0, dt=0.005, controller="fmu"):
-        """One run; returns (rows as `autotuner simulate` writes them, metrics)."""
+            tail=2.0, dt=0.005, controller="fmu", record=True):
+        """One run; returns (rows as `autotuner simulate` writes them, metrics). With
+        `record=False` it reads per period only what the loop needs (plant z, vz, az; the
+        estimate z_est, vz_est), as the tuner's own loop does, and returns no rows."""
         m, g = 0.068, 9.81
         hover = m * g
         margin = MARGIN if realistic else 1.0
@@ -122,7 +124,11 @@ class Loop:
                              omega_max=self.omega_max * math.sqrt(margin))
         duration = self.reference.getter("duration")()[0]
         t_max = margin * self.plant.getter("T_max")()[0]
-        read_p = self.plant.getter("z", "vz", "az", "thrust", "energy")
+        if record:
+            read_p = self.plant.getter("z", "vz", "az", "thrust", "energy")
+        else:
+            get_p = self.plant.getter("z", "vz", "az")
+            read_p = lambda: (*get_p(), math.nan, math.nan)  # noqa: E731
         read_r = self.reference.getter("z_ref", "vz_ref", "thrust_ff")
         put_u = self.plant.setter("thrust_cmd")
         z, vz, az, thrust, energy = read_p()
@@ -130,7 +136,11 @@ class Loop:
             put_s = self.sensing.setter("z", "vz", "az")
             put_s(z, vz, az)
             self.sensing.setup(sample_time=dt, seed=seed)
-            read_s = self.sensing.getter("z_sonar", "z_est", "vz_est")
+            if record:
+                read_s = self.sensing.getter("z_sonar", "z_est", "vz_est")
+            else:
+                get_s = self.sensing.getter("z_est", "vz_est")
+                read_s = lambda: (math.nan, *get_s())  # noqa: E731
             step_s = self.sensing.fmu.doStep
             sonar, z_seen, vz_seen = read_s()
         if controller == "fmu":
@@ -164,7 +174,8 @@ class Loop:
             chatter += (feedback - previous) * (feedback - previous)
             previous = feedback
             score(t, z_ref, z)
-            rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
+            if record:
+                rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
             held = (z, vz, az)
             put_u(u)
             step_p(t, dt)
@@ -195,7 +206,8 @@ class Loop:
         score(t, z_ref, z)
         if not realistic:
             z_seen, vz_seen = z, vz
-        rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
+        if record:
+            rows.append((t, z_ref, z, vz_ref, vz, z_seen, vz_seen, sonar, u, thrust, energy))
         jitter = math.sqrt(chatter / steps) / hover
         cost = (ise + UNDERSHOOT_WEIGHT * max(max(under, 0.0) - TOLERANCE[realistic], 0.0)
                 + (CHATTER_WEIGHT if realistic else 0.0) * jitter * jitter)
@@ -231,10 +243,10 @@ def main():
     args = ap.parse_args()
     kp, kd = PAPER_GAINS[args.profile]
     loop = Loop(fmu_root() / args.version)
-    loop.run(args.profile, kp, kd)  # warm-up
+    rows, _ = loop.run(args.profile, kp, kd)  # warm-up
     t0 = time.perf_counter()
     for _ in range(args.runs):
-        rows, _ = loop.run(args.profile, kp, kd)
+        loop.run(args.profile, kp, kd, record=False)
     fmpy_rate = args.runs / (time.perf_counter() - t0)
     loop.close()
     out = subprocess.run([str(autotuner_bin()), "bench", "--json", "--seconds", "2", "--profile", args.profile,

@@ -67,3 +67,17 @@ def test_fmpy_reproduces_the_tuners_cost_for_the_tuned_gains(profile):
         loop.close()
     want = row["evaluation"]["cost"]
     assert abs(cost - want) <= 1e-12 * want, f"fmpy {cost!r}, tuner {want!r}"
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_the_timed_loop_reading_only_what_it_needs_scores_the_same(version):
+    # fmpy_loop.py times `run(record=False)`, which gets fewer outputs per period: same cost.
+    loop = Loop(fmu_root() / version)
+    try:
+        kp, kd = PAPER_GAINS["minimum_energy"]
+        rows, full = loop.run("minimum_energy", kp, kd)
+        none, lean = loop.run("minimum_energy", kp, kd, record=False)
+    finally:
+        loop.close()
+    assert rows and not none
+    assert {k: bits(v) for k, v in lean.items()} == {k: bits(v) for k, v in full.items()}
