@@ -968,26 +968,33 @@ pub unsafe fn call<M: Model>(
         return Status::Error;
     };
     let rule = entry.rule;
-    // The outcome is written in place rather than returned through `catch_unwind`: moving the
-    // returned `Result` out of the unwinding frame copies its whole width, most of it not
-    // written on success, and that read stalled on the stores of the previous call (the largest
-    // single cost of a call that does little, measured with perf).
-    let mut outcome: Outcome = Ok(());
+    // Only a failure is moved out of the unwinding frame, and the closure returns a bool: an
+    // `Outcome` returned (or assigned) through `catch_unwind` is copied at its whole width,
+    // most of it not written on success, and that read stalled on the stores of the previous
+    // call (the largest single cost of a call that does little, measured with perf).
+    let mut failure = None;
     let caught = catch_unwind(AssertUnwindSafe(|| {
         if inst.enabled(CALLS) {
             inst.log_call(rule, entry.args);
         }
-        outcome = if inst.version != rule.version {
+        let outcome = if inst.version != rule.version {
             Err(wrong_api(inst.version))
         } else if !rule.allowed.contains(inst.state) {
             Err(illegal_sequence(inst.state))
         } else {
             body(inst)
         };
+        match outcome {
+            Ok(()) => true,
+            Err(f) => {
+                failure = Some(f);
+                false
+            }
+        }
     }));
     match caught {
-        Ok(()) if outcome.is_ok() => Status::Ok,
-        caught => inst.fail(rule, caught.map(|()| outcome)),
+        Ok(true) => Status::Ok,
+        caught => inst.fail(rule, caught.map(|_| failure.map_or(Ok(()), Err))),
     }
 }
 

@@ -963,6 +963,7 @@ struct Instance {
 }
 
 impl Instance {
+    #[cold]
     fn fail(&self, call: &str, e: impl fmt::Display) -> Error {
         Error::Fmu {
             fmu: self.label.clone(),
@@ -970,6 +971,7 @@ impl Instance {
         }
     }
 
+    #[inline]
     fn set_real(&mut self, var: Var, value: f64) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
@@ -1007,6 +1009,7 @@ impl Instance {
         r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
     }
 
+    #[inline]
     fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
@@ -1017,6 +1020,7 @@ impl Instance {
         r.map_err(|e| self.fail(&format!("set value references {vrs:?}"), e))
     }
 
+    #[inline]
     fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
@@ -1076,6 +1080,7 @@ impl Instance {
         r.map_err(|e| self.fail("exit initialization mode", e))
     }
 
+    #[inline]
     fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
         let r = match &mut self.inner {
             Inner::V2(i) => {
