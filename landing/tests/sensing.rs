@@ -188,7 +188,11 @@ fn the_position_counts_pairs_taken_not_pairs_drawn_ahead() {
         assert_eq!(resumed, n, "after {taken} pairs");
         for k in 0..70 {
             let (a, b) = (n.pair(), resumed.pair());
-            assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "{taken} + {k}");
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{taken} + {k}"
+            );
         }
         assert_ne!(Noise::at(5, n.word_pos() + 4), n);
     }

@@ -395,9 +395,12 @@ impl VehicleVars {
 ///
 /// Each run sets the vehicle parameters the plant has to the scenario's plant vehicle, `z0` to
 /// the start altitude, `vz0` (if present) to 0 and `thrust_cmd` to the hover thrust, then
-/// initialises. The robust scenario sets change `m`, `omega_max` and `tau_motor`, and
-/// `--tau-motor` changes `tau_motor`: with a plant that lacks one of those they are refused
-/// before any run ([`FmuSet::check_scenario`]).
+/// initialises. Each period it sets `thrust_cmd`, steps and reads `z`, `vz`, `az`; the other
+/// outputs are read only for a trace, in a period ending at ground level (`z <= 0`, the only
+/// place a plant can rest on the ground) and at the end of a run
+/// ([`crate::sim::Backend::plant_output`]). The robust scenario sets change `m`, `omega_max`
+/// and `tau_motor`, and `--tau-motor` changes `tau_motor`: with a plant that lacks one of those
+/// they are refused before any run ([`FmuSet::check_scenario`]).
 const PLANT_THRUST_CMD: Spec = spec("thrust_cmd", "input", REAL, Some("N"));
 /// The start altitude (see [`PLANT_THRUST_CMD`] for the contract).
 const PLANT_Z0: Spec = spec("z0", "parameter", REAL, Some("m"));
