@@ -222,8 +222,8 @@ fn land(s: &mut PlantState, vz: f64, after: f64) {
 
 /// The overflow refusal of [`Plant::advance`] (out of line: the step's common path only tests).
 #[cold]
-fn overflow(h: f64, next: &PlantState) -> Error {
-    Error::Infeasible(format!("the step of {h} s overflows: {next:?}"))
+fn overflow(h: f64, out: &PlantOutput) -> Error {
+    Error::Infeasible(format!("the step of {h} s overflows: {out:?}"))
 }
 
 /// Smallest root s in (0, span] of a s^2 + b s + c = 0 with c >= 0 (the descending crossing),
@@ -379,14 +379,14 @@ impl Plant {
         // copying it over stalls on the copy (store forwarding, measured with perf).
         let before = self.state;
         self.advance_state(thrust_cmd, h);
-        let s = &self.state;
-        // The other outputs are functions of omega, which stays within the rotor range.
-        let finite = [s.t, s.z, s.vz, s.omega, s.energy, s.touchdown_speed]
+        let o = self.output();
+        let finite = [o.z, o.vz, o.az, o.thrust, o.omega, o.power, o.energy, o.touchdown_speed]
             .iter()
-            .all(|x| x.is_finite());
+            .all(|x| x.is_finite())
+            && self.state.t.is_finite();
         if !finite {
-            let failed = std::mem::replace(&mut self.state, before);
-            return Err(overflow(h, &failed));
+            self.state = before;
+            return Err(overflow(h, &o));
         }
         Ok(())
     }
@@ -519,6 +519,25 @@ mod tests {
         assert!(err.to_string().contains("overflows"), "{err}");
         assert_eq!(p, before);
         assert!(p.step(0.7, 0.005).is_ok());
+    }
+
+    #[test]
+    fn a_step_whose_power_overflows_fails_though_its_state_is_finite() {
+        // A vehicle far outside the Rolling Spider's ranges (Vehicle::validate bounds neither r
+        // nor omega_max): rotor power c omega^3 just past f64::MAX, its energy over 5 ms finite.
+        let v = Vehicle {
+            r: 1000.0,
+            omega_max: 1e100,
+            ..Vehicle::rolling_spider()
+        };
+        let c = v.power_coefficient();
+        let omega = (f64::MAX / c).cbrt() * 1.1_f64.cbrt();
+        assert!(omega < v.omega_max && (c * omega.powi(3)).is_infinite());
+        let mut p = Plant::new(v, 2.0, 0.0).expect("plant");
+        let before = p.clone();
+        let err = p.step(v.thrust_at_omega(omega), 0.005).expect_err("power overflows");
+        assert!(err.to_string().contains("overflows"), "{err}");
+        assert_eq!(p, before);
     }
 
     #[test]

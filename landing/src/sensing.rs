@@ -248,6 +248,9 @@ pub struct Noise {
 /// 32-bit words of the generator's stream one pair takes (two `next_u64`).
 const WORDS_PER_PAIR: u128 = 4;
 
+/// ChaCha's positions count modulo 2^68 words (a 64-bit block counter of 16-word blocks).
+const WORD_POS_MASK: u128 = (1 << 68) - 1;
+
 impl Noise {
     /// The generator for `seed`, at its start.
     pub fn new(seed: u64) -> Self {
@@ -273,7 +276,7 @@ impl Noise {
     /// not counted as taken).
     pub fn word_pos(&self) -> u128 {
         let unused = (AHEAD - self.next) as u128 * WORDS_PER_PAIR;
-        self.rng.get_word_pos().wrapping_sub(unused)
+        self.rng.get_word_pos().wrapping_sub(unused) & WORD_POS_MASK
     }
 
     /// A uniform number in [0, 1) with 53 random bits.

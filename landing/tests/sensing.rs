@@ -196,6 +196,16 @@ fn the_position_counts_pairs_taken_not_pairs_drawn_ahead() {
         }
         assert_ne!(Noise::at(5, n.word_pos() + 4), n);
     }
+    // Near the end of the stream (positions count modulo 2^68 words) the pairs drawn ahead
+    // wrap around: the position still names the next pair.
+    let end = 1u128 << 68;
+    let mut n = Noise::at(5, end - 8);
+    n.pair();
+    assert_eq!(n.word_pos(), end - 4);
+    let mut resumed = Noise::at(5, n.word_pos());
+    assert_eq!(resumed, n);
+    assert_eq!(n.pair().0.to_bits(), resumed.pair().0.to_bits());
+    assert_eq!(n.word_pos(), 0);
 }
 
 #[test]

@@ -52,8 +52,8 @@ pub enum Command {
     Ssp(SspArgs),
     /// The metrics of given gains (default: the paper's Table 2 gains) on each profile.
     Evaluate(EvaluateArgs),
-    /// Closed-loop evaluations per second (native vs FMU 2.0 vs FMU 3.0) and tune wall time on
-    /// 1 vs all threads.
+    /// Closed-loop evaluations per second (native vs FMU 2.0 vs FMU 3.0), the plant step and a
+    /// C call doing no work through the C API, and tune wall time on 1 vs all threads.
     Bench(BenchArgs),
 }
 

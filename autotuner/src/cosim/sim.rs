@@ -641,7 +641,7 @@ pub fn simulate_seed<B: Backend + ?Sized>(
     // and whenever the plant is at ground level (only there can it rest on the ground).
     let mut full = Some(started.plant);
     // The sonar reading at t (recorded only; NaN in the ideal loop).
-    let mut z_sonar = started.sensing.map_or(f64::NAN, |s| s.z_sonar);
+    let mut z_sonar = started.sensing.filter(|_| realistic).map_or(f64::NAN, |s| s.z_sonar);
     // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
     let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
