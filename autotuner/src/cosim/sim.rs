@@ -192,8 +192,6 @@ pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
     plant: Option<landing::Plant>,
-    /// The plant's outputs after the last step.
-    plant_out: Option<PlantOutput>,
     sensing: Option<Sensing>,
     pid: Option<Pid>,
     t: f64,
@@ -210,7 +208,6 @@ impl NativeBackend {
         NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             plant: None,
-            plant_out: None,
             sensing: None,
             pid: None,
             t: 0.0,
@@ -238,7 +235,6 @@ impl Backend for NativeBackend {
         let plant = landing::Plant::new(scenario.plant_vehicle(), scenario.h_start, 0.0)?;
         let out = plant.output();
         self.plant = Some(plant);
-        self.plant_out = Some(out);
         self.sensing = match scenario.sensing {
             SensingMode::Realistic => Some(Sensing::new(scenario.sensor_for(seed), out.z, out.vz, out.az)?),
             SensingMode::Ideal => None,
@@ -263,13 +259,15 @@ impl Backend for NativeBackend {
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics> {
         let plant = self.plant.as_mut().ok_or_else(|| not_started(t))?;
         plant.advance(thrust_cmd, h)?;
-        let out = plant.output();
-        self.plant_out = Some(out);
-        Ok(Kinematics::from(&out))
+        Ok(Kinematics::from(&plant.output()))
     }
 
     fn plant_output(&mut self) -> Result<PlantOutput> {
-        self.plant_out.ok_or_else(|| not_started(self.t))
+        let t = self.t;
+        self.plant
+            .as_ref()
+            .map(landing::Plant::output)
+            .ok_or_else(|| not_started(t))
     }
 
     fn step_sensing(&mut self, t: f64, _h: f64, z: f64, az: f64) -> Result<Estimate> {
