@@ -236,6 +236,13 @@ impl Variable {
             .description(description)
     }
 
+    /// A discrete Float64 output with a unit (it changes only at communication points).
+    pub const fn discrete_output(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Self {
+        Variable::new(name, vr, VarType::Float64, Causality::Output, Variability::Discrete)
+            .unit(unit)
+            .description(description)
+    }
+
     /// A continuous Float64 input with a unit (its start value comes from the model's default).
     pub const fn input(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Self {
         Variable::new(name, vr, VarType::Float64, Causality::Input, Variability::Continuous)

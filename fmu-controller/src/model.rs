@@ -111,12 +111,13 @@ const TABLE: [Variable; 17] = [
         "m/s",
         "Measured vertical velocity (vz_est from AltitudeSensing, or vz from QuadrotorPlant)",
     ),
-    Variable::new("thrust_cmd", vr::THRUST_CMD, VarType::Float64, C::Output, V::Discrete)
-        .unit("N")
-        .description(
-            "Total thrust command in [0, thrust_max], computed from the inputs held over the last step \
-             (m g until the first step ends)",
-        ),
+    Variable::discrete_output(
+        "thrust_cmd",
+        vr::THRUST_CMD,
+        "N",
+        "Total thrust command in [0, thrust_max], computed from the inputs held over the last step \
+         (m g until the first step ends)",
+    ),
     gain("Kp", vr::KP, "N/m", "Proportional gain (eq 60)"),
     gain("Ki", vr::KI, "N/(m.s)", "Integral gain (eq 60; the paper's K_I = 0.01)"),
     gain("Kd", vr::KD, "N.s/m", "Derivative gain (eq 60)"),

@@ -53,12 +53,6 @@ pub mod vr {
     pub const NOISE: u32 = 29;
 }
 
-const fn discrete_output(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
-    Variable::new(name, vr, VarType::Float64, C::Output, V::Discrete)
-        .unit(unit)
-        .description(description)
-}
-
 const TABLE: [Variable; 18] = [
     Variable::time(0),
     Variable::input("z", vr::Z, "m", "True altitude (from QuadrotorPlant)"),
@@ -69,15 +63,15 @@ const TABLE: [Variable; 18] = [
         "True vertical velocity (from QuadrotorPlant; initial state only)",
     ),
     Variable::input("az", vr::AZ, "m/s2", "True vertical acceleration (from QuadrotorPlant)"),
-    discrete_output(
+    Variable::discrete_output(
         "z_sonar",
         vr::Z_SONAR,
         "m",
         "Sonar reading, delay samples old (noise, floored at sonar_min)",
     ),
-    discrete_output("az_imu", vr::AZ_IMU, "m/s2", "Accelerometer reading, delay samples old"),
-    discrete_output("z_est", vr::Z_EST, "m", "Kalman estimate of the altitude"),
-    discrete_output("vz_est", vr::VZ_EST, "m/s", "Kalman estimate of the vertical velocity"),
+    Variable::discrete_output("az_imu", vr::AZ_IMU, "m/s2", "Accelerometer reading, delay samples old"),
+    Variable::discrete_output("z_est", vr::Z_EST, "m", "Kalman estimate of the altitude"),
+    Variable::discrete_output("vz_est", vr::VZ_EST, "m/s", "Kalman estimate of the vertical velocity"),
     Variable::parameter(
         "sample_time",
         vr::SAMPLE_TIME,

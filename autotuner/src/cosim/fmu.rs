@@ -269,6 +269,11 @@ fn lookup(desc: &Description, fmu: &str, s: &Spec) -> Result<Var> {
     find(desc, fmu, s, Units::Declared, &mut Vec::new())?.ok_or_else(|| missing(fmu, s.name))
 }
 
+/// [`lookup`] of every spec, in order.
+fn lookup_all(desc: &Description, fmu: &str, specs: &[Spec]) -> Result<Vec<Var>> {
+    specs.iter().map(|s| lookup(desc, fmu, s)).collect()
+}
+
 /// The vehicle parameters, in the order of [`vehicle_values`]: all required of the
 /// LandingReference, optional for a plant.
 const VEHICLE_SPECS: [Spec; 11] = [
@@ -558,10 +563,7 @@ const REFERENCE_SPECS: [Spec; 10] = [
 
 impl ReferenceVars {
     fn map(desc: &Description, fmu: &str) -> Result<Self> {
-        let v: Vec<Var> = REFERENCE_SPECS
-            .iter()
-            .map(|s| lookup(desc, fmu, s))
-            .collect::<Result<_>>()?;
+        let v = lookup_all(desc, fmu, &REFERENCE_SPECS)?;
         Ok(ReferenceVars {
             profile: v[0],
             h_start: v[1],
@@ -616,10 +618,7 @@ const SENSING_SPECS: [Spec; 17] = [
 
 impl SensingVars {
     fn map(desc: &Description, fmu: &str) -> Result<Self> {
-        let v: Vec<Var> = SENSING_SPECS
-            .iter()
-            .map(|s| lookup(desc, fmu, s))
-            .collect::<Result<_>>()?;
+        let v = lookup_all(desc, fmu, &SENSING_SPECS)?;
         Ok(SensingVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr],
             sampled: [v[0].vr, v[2].vr],
@@ -666,10 +665,7 @@ const CONTROLLER_SPECS: [Spec; 16] = [
 
 impl ControllerVars {
     fn map(desc: &Description, fmu: &str) -> Result<Self> {
-        let v: Vec<Var> = CONTROLLER_SPECS
-            .iter()
-            .map(|s| lookup(desc, fmu, s))
-            .collect::<Result<_>>()?;
+        let v = lookup_all(desc, fmu, &CONTROLLER_SPECS)?;
         Ok(ControllerVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr, v[3].vr, v[4].vr],
             thrust_cmd: v[5],
