@@ -15,6 +15,7 @@
 pub mod beta;
 pub mod control;
 mod error;
+pub mod guidance;
 pub mod metrics;
 pub mod plant;
 pub mod profiles;

@@ -13,7 +13,7 @@
 //! above the continuous optimum and converges to it as N grows. The free landing time is a
 //! golden-section search over t_f outside the conic solves.
 
-use super::minimum_landing_time;
+use super::{minimum_landing_time, minimum_landing_time_from};
 use crate::error::{Error, Result};
 use crate::profiles::Descent;
 use crate::vehicle::Vehicle;
@@ -55,10 +55,23 @@ pub const MAX_RELATIVE_GAP: f64 = 1e-6;
 pub const INTERVALS: std::ops::RangeInclusive<usize> = 10..=20_000;
 
 /// Solves the transcription with `intervals` pieces for the landing time `t_land` [s] and a
-/// touchdown speed at most `v_touchdown` [m/s].
+/// touchdown speed at most `v_touchdown` [m/s], from rest.
 pub fn solve_fixed(
     vehicle: &Vehicle,
     descent: Descent,
+    t_land: f64,
+    v_touchdown: f64,
+    intervals: usize,
+) -> Result<ConvexSolution> {
+    solve_fixed_from(vehicle, descent, 0.0, t_land, v_touchdown, intervals)
+}
+
+/// [`solve_fixed`] from vertical velocity `v0` [m/s] at the start (the check of
+/// [`super::EnergyOptimal::from_state`]).
+pub fn solve_fixed_from(
+    vehicle: &Vehicle,
+    descent: Descent,
+    v0: f64,
     t_land: f64,
     v_touchdown: f64,
     intervals: usize,
@@ -76,7 +89,10 @@ pub fn solve_fixed(
     if !(v_touchdown.is_finite() && v_touchdown >= 0.0) {
         return Err(Error::range("v_touchdown", v_touchdown, "must be finite and >= 0 m/s"));
     }
-    let t_min = minimum_landing_time(&vehicle, h, v_touchdown);
+    if !v0.is_finite() {
+        return Err(Error::range("v0", v0, "must be finite (m/s)"));
+    }
+    let t_min = minimum_landing_time_from(&vehicle, h, v0, v_touchdown);
     if !(t_land.is_finite() && t_land > t_min && t_land <= super::super::MAX_DURATION) {
         return Err(Error::range(
             "t_land",
@@ -114,7 +130,7 @@ pub fn solve_fixed(
         b.push(-0.5 * g * d * d);
         row += 1;
     }
-    for (c, x) in [(iv, 0.0), (iz, h), (iz + n, 0.0)] {
+    for (c, x) in [(iv, v0), (iz, h), (iz + n, 0.0)] {
         put(row, c, 1.0);
         b.push(x);
         row += 1;
@@ -188,7 +204,26 @@ pub fn solve_fixed(
 /// (t_min, 3 t_min], stopped when the bracket is `1e-6` t_min wide.
 pub fn solve_free(vehicle: &Vehicle, descent: Descent, v_touchdown: f64, intervals: usize) -> Result<ConvexSolution> {
     let t_min = minimum_landing_time(&vehicle.validated()?, descent.validated()?.height(), v_touchdown);
-    let energy = |t: f64| solve_fixed(vehicle, descent, t, v_touchdown, intervals);
+    golden_section(t_min, |t| solve_fixed(vehicle, descent, t, v_touchdown, intervals))
+}
+
+/// [`solve_free`] from vertical velocity `v0` [m/s].
+pub fn solve_free_from(
+    vehicle: &Vehicle,
+    descent: Descent,
+    v0: f64,
+    v_touchdown: f64,
+    intervals: usize,
+) -> Result<ConvexSolution> {
+    let t_min = minimum_landing_time_from(&vehicle.validated()?, descent.validated()?.height(), v0, v_touchdown);
+    golden_section(t_min, |t| {
+        solve_fixed_from(vehicle, descent, v0, t, v_touchdown, intervals)
+    })
+}
+
+/// The least energy of `energy` over t_f in (t_min, 3 t_min], by golden-section search until
+/// the bracket is `1e-6` t_min wide.
+fn golden_section(t_min: f64, energy: impl Fn(f64) -> Result<ConvexSolution>) -> Result<ConvexSolution> {
     let r = (5f64.sqrt() - 1.0) / 2.0;
     let (mut a, mut b) = (t_min * (1.0 + 1e-6), 3.0 * t_min);
     let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));

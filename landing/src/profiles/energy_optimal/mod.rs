@@ -43,6 +43,7 @@
 //! Pontryagin path.
 
 pub mod convex;
+mod from_state;
 
 use super::{check_duration, Descent, Kinematics, Profile, ProfileKind};
 use crate::error::{Error, Result};
@@ -95,8 +96,8 @@ struct Node {
     e: f64,
 }
 
-/// The trajectory of (1) from rest: arcs [0, t1] at omega_min, [t1, t2] on the ramp,
-/// [t2, inf) at omega_max, with the state at t1 and t2.
+/// The trajectory of (1) from a start velocity: arcs [0, t1] at omega_min, [t1, t2] on the
+/// ramp, [t2, inf) at omega_max, with the state at t1 and t2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Arc {
     model: Model,
@@ -104,6 +105,8 @@ struct Arc {
     w1: f64,
     t1: f64,
     t2: f64,
+    /// The state at t = 0 (dz = 0, e = 0; v the start velocity).
+    start: Node,
     at1: Node,
     at2: Node,
 }
@@ -111,18 +114,28 @@ struct Arc {
 impl Arc {
     /// The arc of rotor speed clip(w0 + w1 t, omega_min, omega_max), w1 > 0, from rest.
     fn new(model: Model, w0: f64, w1: f64) -> Self {
+        Self::from_velocity(model, w0, w1, 0.0)
+    }
+
+    /// The same from vertical velocity `v0` [m/s] at t = 0.
+    fn from_velocity(model: Model, w0: f64, w1: f64, v0: f64) -> Self {
         let t1 = ((model.w_min - w0) / w1).max(0.0);
         let t2 = ((model.w_max - w0) / w1).max(t1);
+        let start = Node {
+            v: v0,
+            ..Node::default()
+        };
         let mut arc = Arc {
             model,
             w0,
             w1,
             t1,
             t2,
-            at1: Node::default(),
-            at2: Node::default(),
+            start,
+            at1: start,
+            at2: start,
         };
-        arc.at1 = arc.flat(Node::default(), model.w_min, t1);
+        arc.at1 = arc.flat(start, model.w_min, t1);
         arc.at2 = arc.ramp(arc.at1, t2 - t1);
         arc
     }
@@ -164,7 +177,7 @@ impl Arc {
     /// The state at time t >= 0.
     fn at(&self, t: f64) -> Node {
         if t <= self.t1 {
-            self.flat(Node::default(), self.model.w_min, t)
+            self.flat(self.start, self.model.w_min, t)
         } else if t <= self.t2 {
             self.ramp(self.at1, t - self.t1)
         } else {
@@ -211,6 +224,21 @@ pub fn minimum_landing_time(vehicle: &Vehicle, h: f64, v_td: f64) -> f64 {
     let a2 = vehicle.accel_max() - vehicle.g;
     let v_s = ((h + v_td * v_td / (2.0 * a2)) * 2.0 * a1 * a2 / (a1 + a2)).sqrt();
     v_s / a1 + (v_s - v_td) / a2
+}
+
+/// [`minimum_landing_time`] from vertical velocity `v0` [m/s] (up positive) instead of rest:
+/// fall at omega_min until the braking curve, then brake at omega_max. If the start is past
+/// the curve (braking at once cannot slow to `v_td` within `h`) the time of that braking.
+pub fn minimum_landing_time_from(vehicle: &Vehicle, h: f64, v0: f64, v_td: f64) -> f64 {
+    let a1 = vehicle.g - vehicle.accel_min();
+    let a2 = vehicle.accel_max() - vehicle.g;
+    let down = -v0;
+    let v_s2 = (h + v0 * v0 / (2.0 * a1) + v_td * v_td / (2.0 * a2)) * 2.0 * a1 * a2 / (a1 + a2);
+    let v_s = v_s2.sqrt();
+    if v_s < down {
+        return (down - v_td).max(0.0) / a2;
+    }
+    (v_s - down) / a1 + (v_s - v_td) / a2
 }
 
 /// The speed [m/s] at which a fall at omega_min from rest reaches the ground after `h` [m]:

@@ -1,0 +1,602 @@
+//! The plans the guidance flies: each profile replanned in closed form (or by a few Newton
+//! steps) from a state (z, vz), z measured from `h_end`.
+//!
+//! | profile | from a state (z, vz) |
+//! |---|---|
+//! | minimum_time | the bang-bang switching law: fall at T_min until the braking curve z = vz^2 / (2 a2), then brake at T_plan (eqs 34-37 from a moving start) |
+//! | minimum_energy | the false-zero LQ solution through the state with the same psi: only the decaying modes of the Euler-Lagrange equation, the false zero h_e chosen so that it touches down at rest |
+//! | velocity_penalized | the Euler-Poisson solution (roots 0, 0, +-k) through the state, to rest at h_end at the same end time; lengthened to the shortest feasible time when the thrust would not fit |
+//! | velocity_penalized_paper | eq 58's damped oscillation through the state (same psi, gamma) |
+//! | energy_optimal | Pontryagin's clipped rotor-speed ramp from a moving start ([`EnergyOptimal::replan`]) |
+//!
+//! Where a plan would need more braking than T_plan (the vehicle is past the plan's braking
+//! curve: heavier, weaker, or late), it brakes at the constant deceleration that stops exactly
+//! at h_end, vz^2 / (2 z), up to the whole estimated thrust; past that curve no landing is
+//! possible and the guidance answers with maximum braking.
+
+use super::capability::Capability;
+use crate::profiles::{Descent, EnergyOptimal, Kinematics, Profile};
+use crate::vehicle::Vehicle;
+use std::f64::consts::{FRAC_1_SQRT_2, FRAC_PI_2, PI};
+
+/// Fall at `a1`, then brake at `a2` to rest at z = 0 (the minimum-time law from a state).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BangBang {
+    z0: f64,
+    v0: f64,
+    a1: f64,
+    a2: f64,
+    t_s: f64,
+    t_f: f64,
+}
+
+impl BangBang {
+    /// The bang-bang plan from (z0 > 0, v0) with falling and braking accelerations a1, a2 > 0;
+    /// None when the state is already past the braking curve.
+    pub fn new(z0: f64, v0: f64, a1: f64, a2: f64) -> Option<Self> {
+        // Falling at a1 keeps z + v^2/(2 a1) constant; the switch is where the braking curve
+        // z = v^2/(2 a2) meets it.
+        let v_s = ((z0 + v0 * v0 / (2.0 * a1)) * 2.0 * a1 * a2 / (a1 + a2)).sqrt();
+        let down = -v0;
+        if !(v_s.is_finite() && v_s >= down) {
+            return None;
+        }
+        let t_s = (v_s - down) / a1;
+        Some(BangBang {
+            z0,
+            v0,
+            a1,
+            a2,
+            t_s,
+            t_f: t_s + v_s / a2,
+        })
+    }
+
+    fn at(&self, s: f64) -> Kinematics {
+        if s < self.t_s {
+            Kinematics {
+                z: self.z0 + self.v0 * s - 0.5 * self.a1 * s * s,
+                vz: self.v0 - self.a1 * s,
+                az: -self.a1,
+            }
+        } else {
+            // Written from the end, as the minimum-time profile: exact at touchdown.
+            let r = (self.t_f - s).max(0.0);
+            Kinematics {
+                z: 0.5 * self.a2 * r * r,
+                vz: -self.a2 * r,
+                az: self.a2,
+            }
+        }
+    }
+
+    /// Whether the plan is braking at `s`.
+    fn braking_at(&self, s: f64) -> bool {
+        s >= self.t_s
+    }
+}
+
+/// Constant deceleration `a` from (z0, v0 < 0) until at rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Braking {
+    z0: f64,
+    v0: f64,
+    a: f64,
+}
+
+impl Braking {
+    /// The deceleration that stops exactly at z = 0, v0^2 / (2 z0), from (z0 > 0, v0 < 0).
+    pub fn to_rest(z0: f64, v0: f64) -> Self {
+        Braking {
+            z0,
+            v0,
+            a: v0 * v0 / (2.0 * z0),
+        }
+    }
+
+    /// The deceleration [m/s^2].
+    pub fn deceleration(&self) -> f64 {
+        self.a
+    }
+
+    fn duration(&self) -> f64 {
+        -self.v0 / self.a
+    }
+
+    fn at(&self, s: f64) -> Kinematics {
+        let s = s.min(self.duration());
+        Kinematics {
+            z: (self.z0 + self.v0 * s + 0.5 * self.a * s * s).max(0.0),
+            vz: self.v0 + self.a * s,
+            az: self.a,
+        }
+    }
+}
+
+/// The false-zero (minimum-energy) curve through a state: z = h_e + R e^(-psi s) cos(psi s -
+/// phi), touching down at rest at psi t* = 3 pi / 4 + phi (NOTES.md's solution is R = sqrt 2
+/// D, phi = pi / 4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FalseZeroPlan {
+    psi: f64,
+    h_e: f64,
+    r: f64,
+    phi: f64,
+}
+
+impl FalseZeroPlan {
+    /// The curve with decay rate `psi` [1/s] through (z0 > 0, v0); None if it cannot touch down
+    /// softly from there (too fast for this psi).
+    pub fn new(psi: f64, z0: f64, v0: f64) -> Option<Self> {
+        let shape = |h_e: f64| {
+            let a = z0 - h_e;
+            let b = a + v0 / psi;
+            let phi = b.atan2(a);
+            (a.hypot(b), phi)
+        };
+        // h_e - R e^(-(3 pi/4 + phi)) / sqrt 2: negative at h_e = 0; its root is the false zero.
+        let miss = |h_e: f64| {
+            let (r, phi) = shape(h_e);
+            h_e - r * (-(0.75 * PI + phi)).exp() * FRAC_1_SQRT_2
+        };
+        // miss rises with h_e; near the end of a landing the false zero lies above the state
+        // (the curve dips below its false target to touch down), so widen until it is passed.
+        let (lo, mut hi) = (0.0, z0 + v0.abs() / psi);
+        for _ in 0..64 {
+            if miss(hi) > 0.0 {
+                break;
+            }
+            hi *= 2.0;
+        }
+        if !(miss(lo) < 0.0 && miss(hi) > 0.0) {
+            return None;
+        }
+        let mut lo = lo;
+        loop {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if miss(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let (r, phi) = shape(hi);
+        (phi > -0.75 * PI && phi < FRAC_PI_2).then_some(FalseZeroPlan { psi, h_e: hi, r, phi })
+    }
+
+    fn duration(&self) -> f64 {
+        (0.75 * PI + self.phi) / self.psi
+    }
+
+    fn at(&self, s: f64) -> Kinematics {
+        let s = s.min(self.duration());
+        let e = self.r * (-self.psi * s).exp();
+        let (sin, cos) = (self.psi * s - self.phi).sin_cos();
+        let p = self.psi;
+        Kinematics {
+            z: (self.h_e + e * cos).max(0.0),
+            vz: -p * e * (cos + sin),
+            az: 2.0 * p * p * e * sin,
+        }
+    }
+}
+
+/// The velocity-penalized (Euler-Poisson) solution z = c0 + c1 s + c2 e^(-k s) + c3 e^(k (s -
+/// T)) from (z0, v0) to rest at 0 in T seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bvp {
+    k: f64,
+    t: f64,
+    c: [f64; 4],
+}
+
+impl Bvp {
+    /// The solution from (z0, v0) to (0, 0) in `t` > 0 seconds with rate `k` [1/s].
+    pub fn new(k: f64, t: f64, z0: f64, v0: f64) -> Option<Self> {
+        let e = (-k * t).exp();
+        #[rustfmt::skip]
+        let m = nalgebra::Matrix4::new(
+            1.0, 0.0, 1.0, e,
+            0.0, 1.0, -k, k * e,
+            1.0, t, e, 1.0,
+            0.0, 1.0, -k * e, k,
+        );
+        let c = m.lu().solve(&nalgebra::Vector4::new(z0, v0, 0.0, 0.0))?;
+        c.iter().all(|x| x.is_finite()).then(|| Bvp {
+            k,
+            t,
+            c: [c[0], c[1], c[2], c[3]],
+        })
+    }
+
+    fn duration(&self) -> f64 {
+        self.t
+    }
+
+    fn at(&self, s: f64) -> Kinematics {
+        let s = s.clamp(0.0, self.t);
+        let (k, c) = (self.k, &self.c);
+        let (em, ep) = ((-k * s).exp(), (k * (s - self.t)).exp());
+        Kinematics {
+            z: c[0] + c[1] * s + c[2] * em + c[3] * ep,
+            vz: c[1] - k * c[2] * em + k * c[3] * ep,
+            az: k * k * (c[2] * em + c[3] * ep),
+        }
+    }
+
+    /// The least and the largest acceleration over the plan [m/s^2]: az = k^2 (c2 e^(-ks) +
+    /// c3 e^(k(s-T))) has at most one stationary point, where e^(k(2s - T)) = c2 / c3.
+    pub fn accel_range(&self) -> (f64, f64) {
+        let (a0, a1) = (self.at(0.0).az, self.at(self.t).az);
+        let (mut lo, mut hi) = (a0.min(a1), a0.max(a1));
+        let ratio = self.c[2] / self.c[3];
+        if ratio > 0.0 {
+            let s = 0.5 * (self.t + ratio.ln() / self.k);
+            if s > 0.0 && s < self.t {
+                let a = self.at(s).az;
+                lo = lo.min(a);
+                hi = hi.max(a);
+            }
+        }
+        (lo, hi)
+    }
+}
+
+/// Eq 58's damped oscillation z = e^(-psi s) (A cos gamma s + B sin gamma s) through a state,
+/// until its first zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Oscillation {
+    psi: f64,
+    gamma: f64,
+    a: f64,
+    b: f64,
+    t_f: f64,
+}
+
+impl Oscillation {
+    /// Through (z0 > 0, v0) with the rates of eq 58.
+    pub fn new(psi: f64, gamma: f64, z0: f64, v0: f64) -> Self {
+        let b = (v0 + psi * z0) / gamma;
+        // z = R cos(gamma s - phi): its first zero after s = 0 (z0 > 0, so |phi| < pi/2).
+        let phi = b.atan2(z0);
+        Oscillation {
+            psi,
+            gamma,
+            a: z0,
+            b,
+            t_f: (FRAC_PI_2 + phi) / gamma,
+        }
+    }
+
+    fn at(&self, s: f64) -> Kinematics {
+        let s = s.min(self.t_f);
+        let (p, g, a, b) = (self.psi, self.gamma, self.a, self.b);
+        let e = (-p * s).exp();
+        let (sin, cos) = (g * s).sin_cos();
+        let (p1, q1) = (-p * a + g * b, -p * b - g * a);
+        let (p2, q2) = (-p * p1 + g * q1, -p * q1 - g * p1);
+        Kinematics {
+            z: (e * (a * cos + b * sin)).max(0.0),
+            vz: e * (p1 * cos + q1 * sin),
+            az: e * (p2 * cos + q2 * sin),
+        }
+    }
+}
+
+/// One plan, as a function of the time `s` [s] since its anchor, z from h_end.
+#[derive(Debug, Clone)]
+pub enum Plan {
+    /// Minimum time.
+    BangBang(BangBang),
+    /// Constant deceleration to rest at h_end (any profile past its braking curve).
+    Braking(Braking),
+    /// Minimum energy (false zero).
+    FalseZero(FalseZeroPlan),
+    /// Velocity penalized.
+    Bvp(Bvp),
+    /// Eq 58 as printed.
+    Oscillation(Oscillation),
+    /// Energy optimal.
+    Energy(Box<EnergyOptimal>),
+}
+
+impl Plan {
+    /// The kinematics `s` seconds after the anchor (the end state after the landing).
+    pub fn at(&self, s: f64) -> Kinematics {
+        let s = s.max(0.0);
+        match self {
+            Plan::BangBang(p) => p.at(s),
+            Plan::Braking(p) => p.at(s),
+            Plan::FalseZero(p) => p.at(s),
+            Plan::Bvp(p) => p.at(s),
+            Plan::Oscillation(p) => p.at(s),
+            Plan::Energy(p) => {
+                if s >= p.duration() {
+                    Kinematics {
+                        z: 0.0,
+                        vz: -p.v_touchdown(),
+                        az: 0.0,
+                    }
+                } else {
+                    p.relative(s)
+                }
+            }
+        }
+    }
+
+    /// Time from the anchor to touchdown at h_end [s].
+    pub fn duration(&self) -> f64 {
+        match self {
+            Plan::BangBang(p) => p.t_f,
+            Plan::Braking(p) => p.duration(),
+            Plan::FalseZero(p) => p.duration(),
+            Plan::Bvp(p) => p.duration(),
+            Plan::Oscillation(p) => p.t_f,
+            Plan::Energy(p) => p.duration(),
+        }
+    }
+
+    /// Whether a minimum-time plan is braking at `s` (the switch is latched).
+    pub fn braking_at(&self, s: f64) -> bool {
+        match self {
+            Plan::BangBang(p) => p.braking_at(s),
+            Plan::Braking(_) => true,
+            _ => false,
+        }
+    }
+}
+
+/// What stays fixed over one descent once it has started: the shape parameters each profile
+/// keeps while it is replanned, computed for the vehicle estimated at the start of the descent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// Minimum time: nothing beyond the accelerations.
+    MinimumTime,
+    /// The false zero's decay rate psi [1/s].
+    MinimumEnergy {
+        /// psi = 1/(sqrt 2 C^(1/4)), C = beta/alpha^2.
+        psi: f64,
+    },
+    /// The Euler-Poisson rate k [1/s] and the planned end time [s] (absolute).
+    VelocityPenalized {
+        /// k = alpha / sqrt(beta).
+        k: f64,
+        /// When the plan lands.
+        t_end: f64,
+    },
+    /// Eq 58's rates psi, gamma [1/s].
+    Eq58 {
+        /// Decay rate.
+        psi: f64,
+        /// Angular rate.
+        gamma: f64,
+    },
+    /// Energy optimal: the touchdown speed [m/s] and the given end time (absolute; None: free).
+    EnergyOptimal {
+        /// Touchdown speed.
+        v_touchdown: f64,
+        /// When a landing of given duration ends.
+        t_end: Option<f64>,
+    },
+}
+
+/// How a replanning went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The profile, planned within T_plan.
+    Planned,
+    /// Past the plan's braking curve: braking to rest at h_end with more than T_plan (at most
+    /// the estimated thrust).
+    Braking,
+    /// The profile's solver found no plan from this state; braking instead (counted).
+    Fallback,
+    /// No landing is possible with the estimated thrust: maximum braking.
+    Infeasible,
+}
+
+/// The replanning of one profile from state (z > 0, v) with capability `cap`: the plan and
+/// how it was found. `previous` is the plan flown a period ago (with the time since its
+/// anchor), for the minimum-time latch and the energy-optimal warm start.
+pub fn replan(
+    shape: &mut Shape,
+    nominal: &Vehicle,
+    cap: &Capability,
+    (anchor, z, v): (f64, f64, f64),
+    previous: Option<(&Plan, f64)>,
+) -> (Plan, Outcome) {
+    let v_end = match shape {
+        Shape::EnergyOptimal { v_touchdown, .. } => *v_touchdown,
+        _ => 0.0,
+    };
+    // Past the curve of the whole estimated thrust: no landing (a stop within ARRIVED below
+    // h_end is braking at the whole thrust, not a crash).
+    let stop = |a: f64| {
+        if v < -v_end {
+            (v * v - v_end * v_end) / (2.0 * a)
+        } else {
+            0.0
+        }
+    };
+    if z <= stop(cap.a_full()) {
+        let outcome = if z + super::ARRIVED < stop(cap.a_full()) {
+            Outcome::Infeasible
+        } else {
+            Outcome::Braking
+        };
+        return (
+            Plan::Braking(Braking {
+                z0: z,
+                v0: v.min(-1e-9),
+                a: cap.a_full(),
+            }),
+            outcome,
+        );
+    }
+    // Braking to rest at h_end: the plan's own braking arc if it needs no more than T_plan.
+    let braking = || {
+        let b = Braking::to_rest(z, v);
+        let outcome = if b.deceleration() <= cap.a_plan() * (1.0 + 1e-9) {
+            Outcome::Planned
+        } else {
+            Outcome::Braking
+        };
+        (Plan::Braking(b), outcome)
+    };
+    // A profile without a plan from here flies the minimum-time law instead.
+    let fallback = || match BangBang::new(z, v, cap.a_fall(), cap.a_plan()) {
+        Some(p) => (Plan::BangBang(p), Outcome::Fallback),
+        None => (Plan::Braking(Braking::to_rest(z, v)), Outcome::Fallback),
+    };
+    let past_plan_curve = v < 0.0 && z < stop(cap.a_plan());
+    match shape {
+        Shape::MinimumTime => {
+            let latched = v < 0.0 && previous.is_some_and(|(p, s)| p.braking_at(s));
+            if latched || past_plan_curve {
+                return braking();
+            }
+            match BangBang::new(z, v, cap.a_fall(), cap.a_plan()) {
+                Some(p) => (Plan::BangBang(p), Outcome::Planned),
+                None => braking(),
+            }
+        }
+        Shape::MinimumEnergy { psi } => {
+            if past_plan_curve {
+                return braking();
+            }
+            match FalseZeroPlan::new(*psi, z, v) {
+                Some(p) => (Plan::FalseZero(p), Outcome::Planned),
+                None => fallback(),
+            }
+        }
+        Shape::Eq58 { psi, gamma } => {
+            if past_plan_curve {
+                return braking();
+            }
+            (
+                Plan::Oscillation(Oscillation::new(*psi, *gamma, z, v)),
+                Outcome::Planned,
+            )
+        }
+        Shape::VelocityPenalized { k, t_end } => {
+            if past_plan_curve {
+                return braking();
+            }
+            match feasible_bvp(*k, (*t_end - anchor).max(0.0), z, v, cap) {
+                Some(p) => {
+                    *t_end = anchor + p.duration();
+                    (Plan::Bvp(p), Outcome::Planned)
+                }
+                None => fallback(),
+            }
+        }
+        Shape::EnergyOptimal { v_touchdown, t_end } => {
+            if past_plan_curve {
+                return braking();
+            }
+            let vehicle = cap.plan_vehicle(nominal);
+            let Ok(descent) = Descent::new(z, 0.0, anchor) else {
+                return fallback();
+            };
+            let t_land = t_end.map(|t| t - anchor).filter(|t| *t > 0.0);
+            let plan = match previous {
+                Some((Plan::Energy(p), s)) => p.replan(&vehicle, descent, v, t_land, s),
+                _ => EnergyOptimal::from_state(&vehicle, descent, v, t_land, Some(*v_touchdown)),
+            };
+            match plan {
+                Ok(p) => (Plan::Energy(Box::new(p)), Outcome::Planned),
+                Err(_) => fallback(),
+            }
+        }
+    }
+}
+
+/// The velocity-penalized plan of `t` seconds if its thrust fits in [T_min, T_plan]; otherwise
+/// the shortest longer one that fits (doubling, then bisecting); None if none within 64 x.
+fn feasible_bvp(k: f64, t: f64, z: f64, v: f64, cap: &Capability) -> Option<Bvp> {
+    let fits = |t: f64| {
+        Bvp::new(k, t, z, v).filter(|p| {
+            let (lo, hi) = p.accel_range();
+            lo >= -cap.a_fall() * (1.0 + 1e-9) && hi <= cap.a_plan() * (1.0 + 1e-9)
+        })
+    };
+    let t = t.max(1e-3);
+    if let Some(p) = fits(t) {
+        return Some(p);
+    }
+    let (mut lo, mut hi) = (t, 2.0 * t);
+    let mut found = None;
+    for _ in 0..6 {
+        if let Some(p) = fits(hi) {
+            found = Some(p);
+            break;
+        }
+        lo = hi;
+        hi *= 2.0;
+    }
+    let mut best = found?;
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        match fits(mid) {
+            Some(p) => {
+                best = p;
+                hi = mid;
+            }
+            None => lo = mid,
+        }
+        if hi - lo <= 1e-9 * hi {
+            break;
+        }
+    }
+    Some(best)
+}
+
+/// The shape of each profile for the vehicle estimated at the start of the descent, from
+/// height `h` [m] above h_end at `t_start` [s]: the parameters the open-loop profile of that
+/// vehicle and reserve would have.
+pub fn shape_for(
+    kind: crate::profiles::ProfileKind,
+    options: &crate::profiles::ProfileOptions,
+    vehicle: &Vehicle,
+    h: f64,
+    t_start: f64,
+) -> crate::Result<Shape> {
+    use crate::profiles::{beta_edge, beta_star, ProfileKind as K, VelocityPenalized, DEFAULT_BETA};
+    let alpha = vehicle.alpha();
+    Ok(match kind {
+        K::MinimumTime => Shape::MinimumTime,
+        K::MinimumEnergy => {
+            let beta = options.beta.unwrap_or_else(|| beta_star(vehicle, h));
+            let c = beta / (alpha * alpha);
+            Shape::MinimumEnergy {
+                psi: 1.0 / (2f64.sqrt() * c.powf(0.25)),
+            }
+        }
+        K::VelocityPenalized => {
+            let descent = Descent::new(h, 0.0, t_start)?;
+            let open_loop = VelocityPenalized::new(vehicle, descent, options.beta, options.t_land)?;
+            let beta = options.beta.unwrap_or(DEFAULT_BETA);
+            Shape::VelocityPenalized {
+                k: alpha / beta.sqrt(),
+                t_end: t_start + open_loop.duration(),
+            }
+        }
+        K::VelocityPenalizedPaper => {
+            let beta = match options.beta {
+                Some(b) => b,
+                None => beta_edge(vehicle, h)?,
+            };
+            let gamma = beta / alpha;
+            Shape::Eq58 {
+                psi: 1.0 / gamma.sqrt(),
+                gamma,
+            }
+        }
+        K::EnergyOptimal => Shape::EnergyOptimal {
+            v_touchdown: options.v_touchdown.unwrap_or(0.0),
+            t_end: options.t_land.map(|t| t_start + t),
+        },
+    })
+}
