@@ -3,8 +3,8 @@
 
 use crate::cli::{
     BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, InitialInputsArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg,
-    SimulateArgs, SspArgs, TuneArgs, WorstArg,
+    GainSpaceArg, GuidanceArg, InitialInputsArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs,
+    SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
 };
 use crate::Failure;
 use autotuner::error::Error;
@@ -12,7 +12,7 @@ use autotuner::export::{self, GainTable};
 use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
-use autotuner::scenario::{InitialInputs, Scenario};
+use autotuner::scenario::{GuidanceMode, InitialInputs, Scenario};
 use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, Tick, TuneOptions};
@@ -66,6 +66,18 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
         tau_motor: a.tau_motor,
         ..s.vehicle
     };
+    if a.plant_mass.is_some() || a.plant_omega_max.is_some() {
+        s.plant = Some(Vehicle {
+            mass: a.plant_mass.unwrap_or(s.vehicle.mass),
+            omega_max: a.plant_omega_max.unwrap_or(s.vehicle.omega_max),
+            ..s.vehicle
+        });
+    }
+    s.guidance = match a.guidance {
+        GuidanceArg::Replan => GuidanceMode::Replan,
+        GuidanceArg::OpenLoop => GuidanceMode::OpenLoop,
+    };
+    s.thrust_reserve = a.thrust_reserve;
     s.h_start = a.h_start;
     s.h_end = a.h_end;
     s.t_start = a.t_start;
@@ -380,11 +392,13 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         Some((set, aggregate)) => {
             let mut table =
                 tune::tune_profiles_over(&base, &kinds, &opts, tuned_with, watched("robust")).map_err(fail)?;
-            let held_out = set.held_out();
             let mut rows = Vec::new();
+            let mut held_out_runs = 0;
             for (n, r) in nominal.profiles.iter().zip(&table.profiles) {
                 let s = scenario(r.profile, &a.scenario)?;
-                let held = over(s.clone(), &held_out, *aggregate).map_err(fail)?;
+                let runs = set.validation_runs(&s).map_err(fail)?;
+                held_out_runs = runs.len();
+                let held = Evaluator::over(s.clone(), runs, *aggregate, backend.clone()).map_err(fail)?;
                 let nominal_ev = Evaluator::new(s, backend.clone()).map_err(fail)?;
                 rows.push(robust::Comparison {
                     profile: r.profile,
@@ -393,7 +407,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
                 });
             }
             table.validation = Some(export::Validation {
-                held_out_runs: held_out.runs(&base).map_err(fail)?.len(),
+                held_out_runs,
                 set: *set,
                 aggregate: *aggregate,
                 comparisons: rows,
@@ -716,19 +730,38 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
                 )))
             }
         };
-        let ev = Evaluator::new(scenario(kind, &a.scenario)?, backend.clone()).map_err(fail)?;
-        out.push((kind, ev.evaluate(&gains)));
+        let s = scenario(kind, &a.scenario)?;
+        let ev = Evaluator::new(s.clone(), backend.clone()).map_err(fail)?;
+        let validation = if a.validate {
+            let (set, _) = scenario_set(&a.set)?;
+            let runs = set.validation_runs(&s).map_err(fail)?;
+            let reserves: &[f64] = if a.reserve_sweep {
+                &robust::RESERVES
+            } else {
+                &[s.reserve()]
+            };
+            Some(robust::reserve_tradeoff(&s, &runs, &gains, &backend, reserves).map_err(fail)?)
+        } else {
+            None
+        };
+        out.push((kind, ev.evaluate(&gains), validation));
     }
     if a.json {
         let v: Vec<_> = out
             .iter()
-            .map(|(k, e)| serde_json::json!({"profile": k.as_str(), "evaluation": e}))
+            .map(|(k, e, v)| serde_json::json!({"profile": k.as_str(), "evaluation": e, "validation": v}))
             .collect();
         println!("{}", json(&v)?);
-    } else {
-        println!("{HEADER}");
-        for (k, e) in &out {
-            println!("{}", evaluation_line(k.as_str(), e));
+        return Ok(());
+    }
+    println!("{HEADER}");
+    for (k, e, _) in &out {
+        println!("{}", evaluation_line(k.as_str(), e));
+    }
+    for (_, _, v) in &out {
+        if let Some(curve) = v {
+            println!();
+            print!("{}", robust::format_curve(curve));
         }
     }
     Ok(())

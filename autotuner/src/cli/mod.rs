@@ -140,6 +140,23 @@ pub struct ScenarioArgs {
     /// Motor time constant of the plant [s] (0: the Simulink model's static motor map).
     #[arg(long, default_value_t = 0.0)]
     pub tau_motor: f64,
+    /// The plant's mass [kg] when it differs from what the controller and the guidance assume
+    /// (a payload; default: the Rolling Spider's 0.068 kg).
+    #[arg(long, value_name = "KG")]
+    pub plant_mass: Option<f64>,
+    /// The plant's largest rotor speed [rad/s] when it differs from what the controller and
+    /// the guidance assume (a sagging battery; default: the Rolling Spider's 2630.67 rad/s).
+    #[arg(long, value_name = "RAD_S")]
+    pub plant_omega_max: Option<f64>,
+    /// What the reference flies: replan (every period the profile is replanned from the
+    /// estimate for the vehicle learned in flight, keeping --thrust-reserve) or open-loop (the
+    /// profile planned once for the nominal vehicle: the paper's reference).
+    #[arg(long, value_enum, default_value_t = GuidanceArg::Replan)]
+    pub guidance: GuidanceArg,
+    /// Share of the estimated thrust the replanning guidance plans with, in (0, 1] (the rest
+    /// is the feedback's; default: the profile's, README "Landing guidance").
+    #[arg(long)]
+    pub thrust_reserve: Option<f64>,
     /// Weight of the feedback effort (thrust_cmd - feedforward)^2 in the cost [1/(N^2 s)].
     #[arg(long, default_value_t = 0.0)]
     pub effort_weight: f64,
@@ -198,6 +215,15 @@ impl SensorArgs {
             ..base
         }
     }
+}
+
+/// What the reference flies.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum GuidanceArg {
+    /// Replanned every period from the estimate (landing::guidance).
+    Replan,
+    /// The profile planned once for the nominal vehicle.
+    OpenLoop,
 }
 
 /// What the controller measures.
@@ -493,6 +519,17 @@ pub struct EvaluateArgs {
     pub backend: BackendArgs,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// Also fly the gains on the validation runs of the scenario set (its held-out draws and
+    /// the corners of its plant ranges) and report the landings: crashes, worst undershoot,
+    /// landing time, descent energy and both against the true vehicle's best.
+    #[arg(long)]
+    pub validate: bool,
+    /// With --validate: the landings at each thrust reserve from 0.5 to 1 (the price of
+    /// robustness).
+    #[arg(long, requires = "validate")]
+    pub reserve_sweep: bool,
+    #[command(flatten)]
+    pub set: ScenarioSetArgs,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,

@@ -23,6 +23,7 @@ use fmi::schema::traits::FmiModelDescription;
 use fmi::schema::MajorVersion;
 use fmi::traits::{FmiImport, FmiInstance};
 use landing::control::{DerivativeOn, Feedforward, Gains, Reference};
+use landing::guidance::GuidanceInputs;
 use landing::{PlantOutput, ProfileKind, SensingOutput, SensorConfig};
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -587,8 +588,8 @@ struct SensingVars {
     sampled: [u32; 2],
     /// z_sonar, az_imu, z_est, vz_est (one get call, for a trace).
     outputs: [u32; 4],
-    /// z_est, vz_est (one get call per period).
-    estimate: [u32; 2],
+    /// z_est, vz_est, az_imu (one get call per period).
+    estimate: [u32; 3],
     /// sample_time, sonar_noise, sonar_min, accel_noise, kf_q, kf_r, outlier_max.
     reals: [Var; 7],
     delay: Var,
@@ -623,7 +624,7 @@ impl SensingVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr],
             sampled: [v[0].vr, v[2].vr],
             outputs: [v[3].vr, v[4].vr, v[5].vr, v[6].vr],
-            estimate: [v[5].vr, v[6].vr],
+            estimate: [v[5].vr, v[6].vr, v[4].vr],
             reals: [v[7], v[8], v[9], v[10], v[11], v[12], v[13]],
             delay: v[14],
             seed: v[15],
@@ -1342,7 +1343,7 @@ impl Backend for FmuBackend {
         })
     }
 
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference> {
+    fn step_reference(&mut self, t: f64, h: f64, _input: &GuidanceInputs) -> Result<Reference> {
         self.reference.do_step(t, h)?;
         self.read_reference()
     }
@@ -1366,9 +1367,13 @@ impl Backend for FmuBackend {
     fn step_sensing(&mut self, t: f64, h: f64, z: f64, az: f64) -> Result<Estimate> {
         self.sensing.set_reals(&self.sv.sampled, &[z, az])?;
         self.sensing.do_step(t, h)?;
-        let mut x = [0.0; 2];
+        let mut x = [0.0; 3];
         self.sensing.get_reals(&self.sv.estimate, &mut x)?;
-        Ok(Estimate { z: x[0], vz: x[1] })
+        Ok(Estimate {
+            z: x[0],
+            vz: x[1],
+            az: x[2],
+        })
     }
 
     fn sensing_output(&mut self) -> Result<SensingOutput> {

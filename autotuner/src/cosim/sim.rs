@@ -36,9 +36,10 @@
 //! AltitudeController FMUs. Both produce the same numbers because the FMUs run the same code.
 
 use crate::error::{Error, Result};
-use crate::scenario::{InitialInputs, SensingMode};
+use crate::scenario::{GuidanceMode, InitialInputs, SensingMode};
 use crate::scenario::{Metric, Scenario};
 use landing::control::{Feedforward, Gains, Pid, Reference};
+use landing::guidance::{Guidance, GuidanceInputs};
 use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle};
 use serde::Serialize;
 use std::sync::Arc;
@@ -70,14 +71,17 @@ impl From<&PlantOutput> for Kinematics {
     }
 }
 
-/// What the controller reads of the sensing chain every period (the sonar and accelerometer
-/// readings are read only for a trace, [`Backend::sensing_output`]).
+/// What the controller and the guidance read of the sensing chain every period (the sonar
+/// reading is read only for a trace, [`Backend::sensing_output`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
     /// z_est [m].
     pub z: f64,
     /// vz_est [m/s].
     pub vz: f64,
+    /// The delayed accelerometer reading az_imu [m/s^2] (the guidance's hover-thrust and
+    /// ceiling estimators).
+    pub az: f64,
 }
 
 impl From<&SensingOutput> for Estimate {
@@ -85,6 +89,7 @@ impl From<&SensingOutput> for Estimate {
         Estimate {
             z: s.z_est,
             vz: s.vz_est,
+            az: s.az_imu,
         }
     }
 }
@@ -138,8 +143,10 @@ pub trait Backend {
     /// ([`Scenario::pid`] with `gains`), and in the realistic loop the sensing chain with noise
     /// seed `seed`, started from the plant's initial outputs; returns their outputs at t = 0.
     fn start(&mut self, scenario: &Scenario, gains: &Gains, seed: u64) -> Result<Started>;
-    /// Steps the reference over `[t, t + h]`; its outputs at `t + h` (z_ref, vz_ref, thrust_ff).
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference>;
+    /// Steps the reference over `[t, t + h]` holding the guidance's inputs at `t` (what the
+    /// controller measured, the accelerometer, the command applied; an open-loop reference
+    /// ignores them); its outputs at `t + h` (z_ref, vz_ref, thrust_ff).
+    fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference>;
     /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its z, vz, az at `t + h`.
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics>;
     /// Every output of the plant now (after `start` or the last step).
@@ -186,11 +193,13 @@ pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
     ProfileKey::of(a) == ProfileKey::of(b)
 }
 
-/// The baseline backend: `landing::Plant`, a `landing` profile, `landing::Sensing` and
-/// `landing::control::Pid`.
+/// The baseline backend: `landing::Plant`, a `landing` profile or `landing::guidance`,
+/// `landing::Sensing` and `landing::control::Pid`.
 #[derive(Debug, Default)]
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
+    /// The guidance of a replanning run (None: the open-loop profile).
+    guidance: Option<Guidance>,
     plant: Option<landing::Plant>,
     sensing: Option<Sensing>,
     pid: Option<Pid>,
@@ -207,6 +216,7 @@ impl NativeBackend {
     pub fn with_profile(scenario: &Scenario, profile: Arc<dyn Profile>) -> Self {
         NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
+            guidance: None,
             plant: None,
             sensing: None,
             pid: None,
@@ -232,6 +242,10 @@ impl Backend for NativeBackend {
         if self.profile.as_ref().is_none_or(|(k, _)| *k != key) {
             self.profile = Some((key, Arc::from(scenario.build_profile()?)));
         }
+        self.guidance = match scenario.guidance {
+            GuidanceMode::OpenLoop => None,
+            GuidanceMode::Replan => Some(Guidance::new(scenario.guidance_config()?)?),
+        };
         let plant = landing::Plant::new(scenario.plant_vehicle(), scenario.h_start, 0.0)?;
         let out = plant.output();
         self.plant = Some(plant);
@@ -241,18 +255,27 @@ impl Backend for NativeBackend {
         };
         self.pid = Some(scenario.pid(gains)?);
         self.t = 0.0;
-        let profile = self.profile()?;
+        let (reference, duration) = match &self.guidance {
+            Some(g) => (Reference::from(g.output().sample), g.planned_duration()),
+            None => {
+                let profile = self.profile()?;
+                (profile.sample(0.0).into(), profile.duration())
+            }
+        };
         Ok(Started {
-            reference: profile.sample(0.0).into(),
+            reference,
             plant: out,
             sensing: self.sensing.as_ref().map(Sensing::output),
             thrust_cmd: scenario.vehicle.hover_thrust(),
-            duration: profile.duration(),
+            duration,
         })
     }
 
-    fn step_reference(&mut self, t: f64, h: f64) -> Result<Reference> {
+    fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference> {
         self.t = t + h;
+        if let Some(g) = self.guidance.as_mut() {
+            return Ok(g.step(t, h, input)?.sample.into());
+        }
         Ok(self.profile()?.sample(t + h).into())
     }
 
@@ -447,6 +470,9 @@ pub struct Metrics {
     pub touchdown_speed: Option<f64>,
     /// Rotor energy over the whole run [J].
     pub energy: f64,
+    /// Rotor energy of the descent [J]: from `t_start` to the landing (`landing_time`; None:
+    /// never landed).
+    pub descent_energy: Option<f64>,
     /// Feedback effort: the sum over periods of (thrust_cmd - feedforward)^2 dt [N^2 s].
     pub effort: f64,
     /// Thrust chatter: the RMS of the feedback part's change from one period to the next [N]:
@@ -486,6 +512,11 @@ impl Metrics {
             landing_time: worst_opt(|m| m.landing_time),
             touchdown_speed: worst_opt(|m| m.touchdown_speed),
             energy: mean(|m| m.energy),
+            descent_energy: runs
+                .iter()
+                .map(|m| m.descent_energy)
+                .sum::<Option<f64>>()
+                .map(|e| e / n),
             effort: mean(|m| m.effort),
             chatter: mean(|m| m.chatter),
             saturation_time: worst(|m| m.saturation_time),
@@ -541,8 +572,9 @@ impl Scorer {
     }
 
     /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` [m], and whether
-    /// the plant rests on the ground.
-    fn push(&mut self, t: f64, z_ref: f64, z: f64, on_ground: bool) {
+    /// the plant rests on the ground. True when this sample is the landing (the first below
+    /// h_end + 1 cm after t_start).
+    fn push(&mut self, t: f64, z_ref: f64, z: f64, on_ground: bool) -> bool {
         let e = z_ref - z;
         self.integrals.push(t, e);
         self.peak = self.peak.max(e.abs());
@@ -553,10 +585,12 @@ impl Scorer {
         } else if self.settle_from.is_none() {
             self.settle_from = Some(t);
         }
+        self.touched |= on_ground;
         if self.landing.is_none() && t >= self.t_start && z - self.h_end < SETTLING_BAND {
             self.landing = Some(t - self.t_start);
+            return true;
         }
-        self.touched |= on_ground;
+        false
     }
 
     fn finish(
@@ -579,6 +613,7 @@ impl Scorer {
             landing_time: self.landing,
             touchdown_speed: (self.touched || last.touchdown_speed > 0.0).then_some(last.touchdown_speed),
             energy: last.energy,
+            descent_energy: None,
             effort,
             chatter,
             saturation_time: saturated,
@@ -640,9 +675,10 @@ pub fn simulate_seed<B: Backend + ?Sized>(
     let mut full = Some(started.plant);
     // The sonar reading at t (recorded only; NaN in the ideal loop).
     let mut z_sonar = started.sensing.filter(|_| realistic).map_or(f64::NAN, |s| s.z_sonar);
-    // Ideal loop: (z, vz) `measurement_delay` periods old, the initial state until then.
+    // Ideal loop: (z, vz, az) `measurement_delay` periods old, the initial state until then.
     let delay = if realistic { 0 } else { scenario.measurement_delay };
-    let mut history: std::collections::VecDeque<(f64, f64)> = std::iter::repeat_n((p.z, p.vz), delay).collect();
+    let mut history: std::collections::VecDeque<(f64, f64, f64)> =
+        std::iter::repeat_n((p.z, p.vz, p.az), delay).collect();
     let zero_first = scenario.initial_inputs == InitialInputs::Zero;
     let mut t = 0.0;
     // The feedback part of the command held now (u - its feedforward); the first command is
@@ -650,13 +686,16 @@ pub fn simulate_seed<B: Backend + ?Sized>(
     let mut feedback = 0.0;
     let (mut effort, mut chatter, mut saturated) = (0.0, 0.0, 0.0);
     let mut previous_feedback = 0.0;
+    // The rotor energy at the start of the descent and when it first reaches h_end (the
+    // descent's energy), read from the plant at those two instants.
+    let (mut energy_at_start, mut energy_at_landing) = (None, None);
     for k in 0..steps {
-        let seen = match estimate {
-            Some(e) => Measured { z: e.z, vz: e.vz },
+        let (seen, az_seen) = match estimate {
+            Some(e) => (Measured { z: e.z, vz: e.vz }, e.az),
             None => {
-                history.push_back((p.z, p.vz));
-                let (z, vz) = history.pop_front().unwrap_or((p.z, p.vz));
-                Measured { z, vz }
+                history.push_back((p.z, p.vz, p.az));
+                let (z, vz, az) = history.pop_front().unwrap_or((p.z, p.vz, p.az));
+                (Measured { z, vz }, az)
             }
         };
         effort += feedback * feedback * dt;
@@ -665,15 +704,27 @@ pub fn simulate_seed<B: Backend + ?Sized>(
         if u <= 0.0 || u >= u_max {
             saturated += dt;
         }
-        scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+        let landed_now = scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+        if energy_at_start.is_none() && t >= scenario.t_start {
+            energy_at_start = Some(energy_now(backend, &full).map_err(|e| at(t, e))?);
+        }
+        if landed_now {
+            energy_at_landing = Some(energy_now(backend, &full).map_err(|e| at(t, e))?);
+        }
         if let (Some(tr), Some(f)) = (trace.as_mut(), full.as_ref()) {
             tr.push(t, &r, f, &seen, z_sonar, u);
         }
         // The inputs held over [t, t + dt]: the outputs at t (zero over a zero first step).
-        let (held_u, held_p, held_r, held_m) = if zero_first && k == 0 {
-            (0.0, Kinematics::default(), Reference::default(), Measured::default())
+        let (held_u, held_p, held_r, held_m, held_az) = if zero_first && k == 0 {
+            (
+                0.0,
+                Kinematics::default(),
+                Reference::default(),
+                Measured::default(),
+                0.0,
+            )
         } else {
-            (u, p, r, seen)
+            (u, p, r, seen, az_seen)
         };
         p = backend.step_plant(t, dt, held_u).map_err(|e| at(t, e))?;
         if let Some(e) = estimate.as_mut() {
@@ -689,7 +740,13 @@ pub fn simulate_seed<B: Backend + ?Sized>(
             Feedforward::Hover => hover,
             Feedforward::Reference => held_r.thrust_ff,
         };
-        r = backend.step_reference(t, dt).map_err(|e| at(t, e))?;
+        let guidance_input = GuidanceInputs {
+            z_est: held_m.z,
+            vz_est: held_m.vz,
+            az_meas: held_az,
+            thrust_cmd: held_u,
+        };
+        r = backend.step_reference(t, dt, &guidance_input).map_err(|e| at(t, e))?;
         t += dt;
         full = if record || p.z <= 0.0 {
             Some(backend.plant_output().map_err(|e| at(t, e))?)
@@ -700,19 +757,31 @@ pub fn simulate_seed<B: Backend + ?Sized>(
             z_sonar = backend.sensing_output().map_err(|e| at(t, e))?.z_sonar;
         }
     }
-    scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+    let landed_now = scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
     let last = match full {
         Some(f) => f,
         None => backend.plant_output().map_err(|e| at(t, e))?,
     };
+    if landed_now {
+        energy_at_landing = Some(last.energy);
+    }
+    let descent_energy = energy_at_start.zip(energy_at_landing).map(|(a, b)| b - a);
     if let Some(tr) = trace.as_mut() {
         let newest = estimate.map_or(Measured { z: p.z, vz: p.vz }, |e| Measured { z: e.z, vz: e.vz });
         tr.push(t, &r, &last, &newest, z_sonar, u);
     }
     let chatter = (chatter / steps as f64).sqrt();
-    Ok(Run {
-        metrics: scorer.finish(&last, t, steps, effort, chatter, saturated),
-        trace,
+    let mut metrics = scorer.finish(&last, t, steps, effort, chatter, saturated);
+    metrics.descent_energy = descent_energy;
+    Ok(Run { metrics, trace })
+}
+
+/// The plant's rotor energy now: from `full` if its outputs were read this period, otherwise
+/// read.
+fn energy_now<B: Backend + ?Sized>(backend: &mut B, full: &Option<PlantOutput>) -> Result<f64> {
+    Ok(match full {
+        Some(f) => f.energy,
+        None => backend.plant_output()?.energy,
     })
 }
 

@@ -2,6 +2,7 @@
 //! -> the optimiser (argmin, multi-start, rayon) -> robust validation and the gain schedule.
 
 pub mod objective;
+pub mod optimum;
 pub mod robust;
 pub mod scenario;
 pub mod scenario_set;

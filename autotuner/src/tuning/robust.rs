@@ -7,13 +7,14 @@
 //! the longest time on the thrust limits.
 
 use crate::error::{Error, Result};
-use crate::objective::{Aggregate, Evaluator, WorstCase};
+use crate::objective::{Aggregate, Evaluator, RunSpec, WorstCase};
+use crate::sim::Metrics;
 use landing::control::Gains;
 use landing::ProfileKind;
 use serde::Serialize;
 use std::fmt::Write as _;
 
-/// One gain set on the held-out scenarios.
+/// One gain set on the held-out scenarios: the run costs, and what matters for a landing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct HeldOutScore {
     /// The gains.
@@ -32,6 +33,70 @@ pub struct HeldOutScore {
     pub nominal_cost: f64,
     /// Mean ISE on the nominal scenario [m^2 s].
     pub nominal_ise: f64,
+    /// The landings.
+    #[serde(flatten)]
+    pub landing: LandingScore,
+}
+
+/// What the held-out runs say about the landing itself.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LandingScore {
+    /// Runs flown.
+    pub draws: usize,
+    /// Runs that went below h_end by more than the undershoot tolerance, or touched the ground.
+    pub crashes: usize,
+    /// Runs that never came within 1 cm of h_end.
+    pub not_landed: usize,
+    /// The deepest undershoot below h_end [m].
+    pub worst_undershoot_m: f64,
+    /// Mean time from the start of the descent to 1 cm above h_end [s] (over the runs that
+    /// landed without a crash, as the three means below).
+    pub mean_landing_time_s: Option<f64>,
+    /// Mean rotor energy of the descent, from its start to 1 cm above h_end [J].
+    pub mean_energy_j: Option<f64>,
+    /// Mean of each run's descent energy over the least its true vehicle needs (the
+    /// energy-optimal landing with its usable thrust, [`crate::optimum::optimum_energy`]).
+    pub energy_vs_optimum: Option<f64>,
+    /// Mean of each run's landing time over its true vehicle's minimum time
+    /// ([`crate::optimum::minimum_time`]).
+    pub time_vs_minimum: Option<f64>,
+}
+
+impl LandingScore {
+    /// The landings of `runs` (each spec with its metrics).
+    pub fn of(runs: &[(&RunSpec, &Metrics)]) -> Result<Self> {
+        let mean = |xs: &[f64]| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
+        let (mut times, mut energies, mut e_ratio, mut t_ratio) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut crashes, mut not_landed, mut worst) = (0, 0, 0.0f64);
+        for (spec, m) in runs {
+            let s = &spec.scenario;
+            worst = worst.max(m.undershoot);
+            if m.undershoot > s.undershoot_tolerance || (s.h_end > 0.0 && m.touchdown_speed.is_some()) {
+                // A crash is not a landing: its time and energy are not averaged.
+                crashes += 1;
+                continue;
+            }
+            match (m.landing_time, m.descent_energy) {
+                (Some(t), Some(e)) => {
+                    times.push(t);
+                    energies.push(e);
+                    e_ratio.push(e / crate::optimum::optimum_energy(s)?);
+                    t_ratio.push(t / crate::optimum::minimum_time(s)?);
+                }
+                _ => not_landed += 1,
+            }
+        }
+        Ok(LandingScore {
+            draws: runs.len(),
+            crashes,
+            not_landed,
+            worst_undershoot_m: worst,
+            mean_landing_time_s: mean(&times),
+            mean_energy_j: mean(&energies),
+            energy_vs_optimum: mean(&e_ratio),
+            time_vs_minimum: mean(&t_ratio),
+        })
+    }
 }
 
 /// Robust against nominal gains for one profile.
@@ -64,12 +129,14 @@ pub fn score(held_out: &Evaluator, nominal: &Evaluator, gains: &Gains) -> Result
         weight: 1.0,
     }
     .worst_of(&costs);
-    let worst_of = |f: fn(&crate::sim::Metrics) -> f64| runs.iter().map(|(_, m)| f(m)).fold(0.0, f64::max);
+    let worst_of = |f: fn(&Metrics) -> f64| runs.iter().map(|(_, m)| f(m)).fold(0.0, f64::max);
     let nominal_eval = nominal.evaluate(gains);
     let nominal_metrics = nominal_eval
         .metrics
         .ok_or_else(|| Error::Solver(nominal_eval.error.unwrap_or_else(|| "nominal run failed".into())))?;
+    let flown: Vec<(&RunSpec, &Metrics)> = held_out.runs().iter().zip(runs.iter().map(|(_, m)| m)).collect();
     Ok(HeldOutScore {
+        landing: LandingScore::of(&flown)?,
         gains: *gains,
         mean: costs.iter().sum::<f64>() / costs.len() as f64,
         worst: costs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
@@ -86,30 +153,137 @@ pub fn format_table(rows: &[Comparison], held_out_runs: usize) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Held-out validation: {held_out_runs} fresh scenarios (plant, sensors, noise) per profile"
+        "Held-out validation: {held_out_runs} runs per profile (fresh draws of plant, sensors and noise, and the \
+         ranges' corners)"
     );
     let _ = writeln!(
         s,
-        "{:<28} {:>7} {:>7} {:>10} {:>10} {:>10} {:>9} {:>7} {:>11} {:>10}",
-        "", "Kp", "Kd", "mean", "worst", "CVaR", "under[mm]", "sat[s]", "nominal", "nom. ISE"
+        "{:<40} {:>7} {:>7} {:>10} {:>10} {:>9} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11}",
+        "", "Kp", "Kd", "mean", "CVaR", "under[mm]", "crashes", "land[s]", "E[J]", "E/E*", "t/t*", "nominal"
     );
+    let opt = |x: Option<f64>, digits: usize| x.map_or_else(|| "-".to_string(), |v| format!("{v:.digits$}"));
     for r in rows {
         for (label, x) in [("nominal gains", &r.nominal), ("robust gains", &r.robust)] {
+            let l = &x.landing;
             let _ = writeln!(
                 s,
-                "{:<28} {:>7.3} {:>7.3} {:>10.3e} {:>10.3e} {:>10.3e} {:>9.1} {:>7.3} {:>11.3e} {:>10.3e}",
+                "{:<40} {:>7.3} {:>7.3} {:>10.3e} {:>10.3e} {:>9.1} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11.3e}",
                 format!("{} ({label})", r.profile),
                 x.gains.kp,
                 x.gains.kd,
                 x.mean,
-                x.worst,
                 x.cvar,
-                x.undershoot * 1e3,
-                x.saturation_time,
+                l.worst_undershoot_m * 1e3,
+                format!("{}/{}", l.crashes, l.draws),
+                opt(l.mean_landing_time_s, 3),
+                opt(l.mean_energy_j, 3),
+                opt(l.energy_vs_optimum, 3),
+                opt(l.time_vs_minimum, 3),
                 x.nominal_cost,
-                x.nominal_ise
             );
         }
+    }
+    s
+}
+
+/// The reserves [`reserve_tradeoff`] sweeps by default: 0.5 to 1 in steps of 0.05.
+pub const RESERVES: [f64; 11] = [0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0];
+
+/// One point of the price of robustness: the landings flown with one thrust reserve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReservePoint {
+    /// The guidance's thrust reserve.
+    pub thrust_reserve: f64,
+    /// The landings.
+    #[serde(flatten)]
+    pub landing: LandingScore,
+}
+
+/// The price of robustness for one profile.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ReserveCurve {
+    /// The profile.
+    #[serde(serialize_with = "ser_kind")]
+    pub profile: ProfileKind,
+    /// The gains flown.
+    pub gains: Gains,
+    /// The undershoot tolerated (a crash beyond it) [m].
+    pub undershoot_tolerance_m: f64,
+    /// One point per reserve.
+    pub points: Vec<ReservePoint>,
+}
+
+/// `gains` flown on `runs` (the validation runs of `nominal`) with the replanning guidance at
+/// each of `reserves`: energy against worst undershoot.
+pub fn reserve_tradeoff(
+    nominal: &crate::scenario::Scenario,
+    runs: &[RunSpec],
+    gains: &Gains,
+    backend: &crate::objective::BackendSpec,
+    reserves: &[f64],
+) -> Result<ReserveCurve> {
+    let mut points = Vec::with_capacity(reserves.len());
+    for &r in reserves {
+        let with = |s: &crate::scenario::Scenario| crate::scenario::Scenario {
+            guidance: crate::scenario::GuidanceMode::Replan,
+            thrust_reserve: Some(r),
+            ..s.clone()
+        };
+        let specs: Vec<RunSpec> = runs
+            .iter()
+            .map(|spec| RunSpec {
+                scenario: with(&spec.scenario),
+                seed: spec.seed,
+            })
+            .collect();
+        let ev = Evaluator::over(with(nominal), specs, Aggregate::MEAN, backend.clone())?;
+        let flown = ev.run_costs(gains).map_err(Error::Solver)?;
+        let pairs: Vec<(&RunSpec, &Metrics)> = ev.runs().iter().zip(flown.iter().map(|(_, m)| m)).collect();
+        points.push(ReservePoint {
+            thrust_reserve: r,
+            landing: LandingScore::of(&pairs)?,
+        });
+    }
+    Ok(ReserveCurve {
+        profile: nominal.profile,
+        gains: *gains,
+        undershoot_tolerance_m: nominal.undershoot_tolerance,
+        points,
+    })
+}
+
+/// A [`ReserveCurve`] as text: one line per reserve.
+pub fn format_curve(c: &ReserveCurve) -> String {
+    let mut s = String::new();
+    let opt = |x: Option<f64>, digits: usize| x.map_or_else(|| "-".to_string(), |v| format!("{v:.digits$}"));
+    let _ = writeln!(
+        s,
+        "{} with Kp {}, Kd {}: {} validation runs (crash: more than {} mm below h_end)",
+        c.profile,
+        c.gains.kp,
+        c.gains.kd,
+        c.points.first().map_or(0, |p| p.landing.draws),
+        c.undershoot_tolerance_m * 1e3
+    );
+    let _ = writeln!(
+        s,
+        "{:>8} {:>8} {:>10} {:>11} {:>9} {:>9} {:>7} {:>7}",
+        "reserve", "crashes", "not landed", "under [mm]", "land [s]", "E [J]", "E/E*", "t/t*"
+    );
+    for p in &c.points {
+        let l = &p.landing;
+        let _ = writeln!(
+            s,
+            "{:>8.2} {:>8} {:>10} {:>11.1} {:>9} {:>9} {:>7} {:>7}",
+            p.thrust_reserve,
+            l.crashes,
+            l.not_landed,
+            l.worst_undershoot_m * 1e3,
+            opt(l.mean_landing_time_s, 3),
+            opt(l.mean_energy_j, 3),
+            opt(l.energy_vs_optimum, 3),
+            opt(l.time_vs_minimum, 3)
+        );
     }
     s
 }

@@ -15,6 +15,7 @@
 
 use crate::error::{check_range, Error, Result};
 use landing::control::{ControllerOptions, Gains, Pid};
+use landing::guidance::GuidanceConfig;
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -60,6 +61,33 @@ impl SensingMode {
         }
     }
 }
+
+/// What the reference flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuidanceMode {
+    /// The profile planned once for the nominal vehicle, flown open-loop in time (the paper's
+    /// reference, today's LandingReference).
+    OpenLoop,
+    /// [`landing::guidance`]: every period the profile is replanned from the estimate for the
+    /// vehicle learned in flight, keeping `thrust_reserve` of the thrust for the feedback.
+    #[default]
+    Replan,
+}
+
+impl GuidanceMode {
+    /// The name of the flag value (`open-loop`, `replan`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GuidanceMode::OpenLoop => "open-loop",
+            GuidanceMode::Replan => "replan",
+        }
+    }
+}
+
+/// Accelerometer noise the guidance's hover-thrust filter assumes when the readings are exact
+/// (`--no-noise`, the ideal loop) [m/s^2]: its R must be positive.
+pub const EXACT_ACCEL_NOISE: f64 = 0.01;
 
 /// What the inputs hold over the first communication step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -179,6 +207,12 @@ pub struct Scenario {
     pub chatter_weight: f64,
     /// What the inputs hold over the first step (the connected outputs at t = 0).
     pub initial_inputs: InitialInputs,
+    /// What the reference flies (realistic loop: the replanning guidance; ideal loop: the
+    /// paper's open-loop profile).
+    pub guidance: GuidanceMode,
+    /// The share of the estimated thrust the guidance plans with, in (0, 1]; None: the
+    /// profile's [`landing::guidance::default_reserve`].
+    pub thrust_reserve: Option<f64>,
 }
 
 impl Scenario {
@@ -194,6 +228,7 @@ impl Scenario {
             },
             thrust_margin: PARROT_THRUST_MARGIN,
             chatter_weight: crate::objective::CHATTER_WEIGHT,
+            guidance: GuidanceMode::Replan,
             ..Self::ideal(profile)
         }
     }
@@ -227,6 +262,8 @@ impl Scenario {
             thrust_margin: 1.0,
             chatter_weight: 0.0,
             initial_inputs: InitialInputs::Outputs,
+            guidance: GuidanceMode::OpenLoop,
+            thrust_reserve: None,
         }
     }
 
@@ -272,6 +309,43 @@ impl Scenario {
     /// The plant's vehicle.
     pub fn plant_vehicle(&self) -> Vehicle {
         self.plant.unwrap_or(self.vehicle)
+    }
+
+    /// The thrust reserve the guidance plans with (given, or the profile's default).
+    pub fn reserve(&self) -> f64 {
+        self.thrust_reserve
+            .unwrap_or_else(|| landing::guidance::default_reserve(self.profile))
+    }
+
+    /// The guidance of this scenario ([`GuidanceMode::Replan`]): the nominal vehicle as its
+    /// prior, the controller's thrust limit as the most it may command, the sensing chain's
+    /// delay and accelerometer noise (realistic loop), or the measurement delay and
+    /// [`EXACT_ACCEL_NOISE`] (ideal loop).
+    pub fn guidance_config(&self) -> Result<GuidanceConfig> {
+        let (delay, accel_noise) = match self.sensing {
+            SensingMode::Realistic if self.sensor.noise => {
+                (self.sensor.delay, self.sensor.accel_noise.max(EXACT_ACCEL_NOISE))
+            }
+            SensingMode::Realistic => (self.sensor.delay, EXACT_ACCEL_NOISE),
+            SensingMode::Ideal => (self.measurement_delay, EXACT_ACCEL_NOISE),
+        };
+        let mut c = GuidanceConfig::new(
+            self.profile,
+            self.descent()?,
+            ProfileOptions {
+                beta: self.beta,
+                t_land: self.t_land,
+                ..ProfileOptions::default()
+            },
+            self.vehicle,
+            self.thrust_limit(),
+            accel_noise,
+        );
+        c.thrust_reserve = self.reserve();
+        c.sample_time = self.dt;
+        c.delay = delay;
+        c.validate()?;
+        Ok(c)
     }
 
     /// The vehicle the reference is planned for: the plant's, with omega_max lowered so that
@@ -368,6 +442,13 @@ impl Scenario {
             ));
         }
         check_range("chatter_weight", self.chatter_weight, 0.0, 1e12, "")?;
+        let r = self.reserve();
+        if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+            return Err(Error::invalid("thrust_reserve", r, "must be in (0, 1]"));
+        }
+        if self.guidance == GuidanceMode::Replan {
+            self.guidance_config()?;
+        }
         let profile = self.build_profile()?;
         let horizon = self.horizon_for(profile.duration());
         if horizon / self.dt > MAX_STEPS {
@@ -430,6 +511,8 @@ impl Scenario {
             "thrust_margin": self.thrust_margin,
             "chatter_weight": self.chatter_weight,
             "initial_inputs": self.initial_inputs,
+            "guidance": self.guidance,
+            "thrust_reserve": self.reserve(),
             "noise_seeds": self.seeds().collect::<Vec<_>>(),
             "sensor": (self.sensing == SensingMode::Realistic).then(|| {
                 let c = self.sensor_for(self.sensor.seed);

@@ -187,6 +187,44 @@ impl ScenarioSet {
         }
     }
 
+    /// The corners of the plant's ranges around `nominal`: mass, omega_max and tau_motor each at
+    /// one end of its range (8 runs: every combination, so each extreme alone and together),
+    /// the sensors at the middle of their ranges; noise seeds `noise_seed + 500000 + i`.
+    pub fn corners(&self, nominal: &Scenario) -> Result<Vec<RunSpec>> {
+        self.ranges.validate()?;
+        let r = &self.ranges;
+        let v = nominal.vehicle;
+        let mid = |[lo, hi]: [f64; 2]| 0.5 * (lo + hi);
+        (0..8)
+            .map(|i: usize| {
+                let end = |bit: usize, [lo, hi]: [f64; 2]| if i >> bit & 1 == 1 { hi } else { lo };
+                let mut s = nominal.clone();
+                s.plant = Some(Vehicle {
+                    mass: v.mass * (1.0 + end(0, r.mass)),
+                    omega_max: v.omega_max * (1.0 + end(1, r.omega_max)),
+                    tau_motor: end(2, r.tau_motor),
+                    ..v
+                });
+                s.sensor.sonar_noise = mid(r.sonar_noise);
+                s.sensor.accel_noise = mid(r.accel_noise);
+                s.noise_seeds = 1;
+                s.validate()?;
+                Ok(RunSpec {
+                    scenario: s,
+                    seed: self.noise_seed.wrapping_add(500_000 + i as u64),
+                })
+            })
+            .collect()
+    }
+
+    /// What the validation flies: the held-out draws ([`ScenarioSet::held_out`]) and the
+    /// corners of the ranges.
+    pub fn validation_runs(&self, nominal: &Scenario) -> Result<Vec<RunSpec>> {
+        let mut runs = self.held_out().runs(nominal)?;
+        runs.extend(self.corners(nominal)?);
+        Ok(runs)
+    }
+
     /// The runs of the set around `nominal` (whose own noise seeds are replaced by the draws').
     pub fn runs(&self, nominal: &Scenario) -> Result<Vec<RunSpec>> {
         self.ranges.validate()?;

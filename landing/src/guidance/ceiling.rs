@@ -29,10 +29,14 @@ pub struct CeilingConfig {
     /// Low-pass time constant of both signals [s] (0.02 s: four periods, which takes the
     /// accelerometer's noise from 0.0186 N to about 0.0066 N for the Rolling Spider).
     pub filter: f64,
-    /// Shortfall threshold [standard deviations of the filtered delivered thrust] (3).
+    /// Shortfall threshold [standard deviations of the filtered delivered thrust] (5: at 3,
+    /// noise alone lowered the ceiling in about one landing in twenty of the realistic loop).
     pub gate: f64,
-    /// How long the shortfall must last [s] (0.02 s).
+    /// How long the shortfall must last [s] (0.03 s, six periods).
     pub hold: f64,
+    /// Only a command this many times the hover thrust or more can reveal a ceiling (1.1: a
+    /// vehicle that hovers has at least that).
+    pub min_ratio: f64,
     /// Accelerometer noise per sample [m/s^2].
     pub accel_noise: f64,
     /// Total thrust per rotor speed squared, n K_a [N s^2/rad^2] (eq 14).
@@ -47,8 +51,9 @@ impl CeilingConfig {
             thrust_max,
             tau_max: 0.03,
             filter: 0.02,
-            gate: 3.0,
-            hold: 0.02,
+            gate: 5.0,
+            hold: 0.03,
+            min_ratio: 1.1,
             accel_noise,
             thrust_per_omega2,
         }
@@ -73,6 +78,7 @@ impl CeilingConfig {
         check("ceiling_filter", self.filter, false, "s")?;
         check("ceiling_gate", self.gate, false, "standard deviations")?;
         check("ceiling_hold", self.hold, true, "s")?;
+        check("ceiling_min_ratio", self.min_ratio, false, "")?;
         check("accel_noise", self.accel_noise, false, "m/s^2")?;
         check("thrust_per_omega2", self.thrust_per_omega2, false, "N s^2/rad^2")
     }
@@ -91,7 +97,12 @@ pub struct ThrustCeiling {
     pub delivered: f64,
     /// How long the shortfall has lasted [s].
     pub short_for: f64,
+    /// The command is on the ceiling: the ceiling follows the delivered thrust.
+    pub saturated: bool,
 }
+
+/// Delivered thrust this many standard deviations above the ceiling raises it.
+const RAISE_GATE: f64 = 2.0;
 
 impl ThrustCeiling {
     /// Nothing learned: the ceiling is what the loop may command; the filters start at the
@@ -103,6 +114,7 @@ impl ThrustCeiling {
             expected: hover,
             delivered: hover,
             short_for: 0.0,
+            saturated: false,
         }
     }
 
@@ -136,17 +148,29 @@ impl ThrustCeiling {
         self.delivered += w * (delivered - self.delivered);
         if !learn {
             self.short_for = 0.0;
+            self.saturated = false;
             return false;
         }
         // The filtered noise: per sample theta sigma_a / g, through a one-pole filter of weight w.
         let sigma = theta * config.accel_noise / g * (w / (2.0 - w)).sqrt();
-        let floor = theta * 1.02;
-        if self.delivered > self.ceiling + config.gate * sigma {
+        let floor = theta * config.min_ratio;
+        let shortfall = self.expected - self.delivered;
+        let asking = thrust >= config.min_ratio * theta;
+        if self.saturated {
+            // On the ceiling: it is what is delivered, as long as the command asks for more.
+            if shortfall > sigma && asking {
+                self.ceiling = self.delivered.clamp(floor, config.thrust_max);
+                return false;
+            }
+            self.saturated = false;
+        }
+        if self.delivered > self.ceiling + RAISE_GATE * sigma {
             self.ceiling = self.delivered.min(config.thrust_max);
         }
-        if self.expected - self.delivered > config.gate * sigma && self.delivered < self.ceiling {
+        if asking && shortfall > config.gate * sigma && self.delivered < self.ceiling {
             self.short_for += dt;
             if self.short_for >= config.hold {
+                self.saturated = true;
                 let lowered = self.delivered.max(floor);
                 if lowered < self.ceiling {
                     self.ceiling = lowered;

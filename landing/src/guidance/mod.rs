@@ -51,9 +51,20 @@ use crate::profiles::{Descent, ProfileKind, ProfileOptions, Sample};
 use crate::vehicle::Vehicle;
 use std::collections::VecDeque;
 
-/// The share of the estimated thrust the plans use (the rest is the feedback's): 0.75, chosen
-/// by measurement (README, "Landing guidance": the crash margin and the energy over 0.5-1).
-pub const DEFAULT_THRUST_RESERVE: f64 = 0.75;
+/// The share of the estimated thrust a plan of `kind` uses by default (the rest is the
+/// feedback's), chosen by measurement: the largest reserve, in steps of 0.05, with which the
+/// tuned gains land every validation run of the tuner's scenario set (payload +-10 %, battery
+/// sag to -15 % rotor speed, motor lag to 30 ms, noisier sensors) within 2 cm of h_end (README,
+/// "Landing guidance", and `autotuner evaluate --validate --reserve-sweep`). The profiles that
+/// brake at their thrust limit need the most: a sagging battery is invisible until the
+/// command asks for more than it gives, which for them is too late to replan.
+pub fn default_reserve(kind: ProfileKind) -> f64 {
+    match kind {
+        ProfileKind::MinimumTime => 0.65,
+        ProfileKind::EnergyOptimal => 0.7,
+        ProfileKind::MinimumEnergy | ProfileKind::VelocityPenalized | ProfileKind::VelocityPenalizedPaper => 0.85,
+    }
+}
 
 /// Within this height above h_end [m] (and slower than 10 times it per second) the descent
 /// is over: 5 mm, below the sonar's noise.
@@ -94,7 +105,7 @@ pub struct GuidanceConfig {
 impl GuidanceConfig {
     /// The defaults for `profile` over `descent` on `vehicle`, with a loop that may command
     /// `thrust_max` [N] and an accelerometer of noise `accel_noise` [m/s^2] per 5 ms sample:
-    /// [`DEFAULT_THRUST_RESERVE`], a one-period delay, PX4's hover-estimator defaults and
+    /// [`default_reserve`], a one-period delay, PX4's hover-estimator defaults and
     /// [`CeilingConfig::new`].
     pub fn new(
         profile: ProfileKind,
@@ -109,7 +120,7 @@ impl GuidanceConfig {
             descent,
             options,
             vehicle,
-            thrust_reserve: DEFAULT_THRUST_RESERVE,
+            thrust_reserve: default_reserve(profile),
             sample_time: 0.005,
             delay: 1,
             lead: 1.5,
@@ -334,10 +345,25 @@ impl Guidance {
         std::mem::take(&mut self.notices)
     }
 
+    /// The duration [s] of the landing planned for the vehicle assumed before anything is
+    /// learned, from rest at h_start: what a vehicle that flies its plan exactly takes (and the
+    /// open-loop profile of that vehicle and reserve lasts).
+    pub fn planned_duration(&self) -> f64 {
+        let c = &self.config;
+        let cap = self.capability();
+        let h = c.descent.height();
+        let vehicle = cap.plan_vehicle(&c.vehicle);
+        let mut shape =
+            plan::shape_for(c.profile, &c.options, &vehicle, h, c.descent.t_start).unwrap_or(Shape::MinimumTime);
+        plan::replan(&mut shape, &c.vehicle, &cap, (c.descent.t_start, h, 0.0), None)
+            .0
+            .duration()
+    }
+
     /// The vehicle as estimated now.
     pub fn capability(&self) -> Capability {
         let theta = self.hover.theta;
-        let full = self.ceiling.ceiling.max(theta * 1.02);
+        let full = self.ceiling.ceiling.max(theta * self.config.ceiling.min_ratio);
         let c = &self.config;
         Capability {
             mass: theta / c.vehicle.g,
@@ -475,11 +501,13 @@ impl Guidance {
         let h_end = c.descent.h_end;
         let thrust_max = c.ceiling.thrust_max;
         out.sample = if outcome == Outcome::Infeasible {
-            // Maximum braking: ask for everything, with the reference at rest at h_end.
+            // Maximum braking: ask for everything; the reference is where braking with the
+            // estimated thrust takes the vehicle, so that the feedback adds to the braking
+            // instead of pulling towards h_end.
             Sample {
-                z: h_end,
-                vz: 0.0,
-                az: cap.a_full(),
+                z: h_end + k.z,
+                vz: k.vz,
+                az: k.az,
                 thrust_ff: thrust_max,
                 landed: false,
             }

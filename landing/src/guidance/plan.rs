@@ -171,6 +171,20 @@ impl FalseZeroPlan {
         (0.75 * PI + self.phi) / self.psi
     }
 
+    /// The largest acceleration over the plan [m/s^2]: az = 2 psi^2 R e^(-psi s) sin(psi s -
+    /// phi) is stationary where psi s - phi = pi/4 (mod pi).
+    pub fn peak_accel(&self) -> f64 {
+        let end = self.duration();
+        let mut peak = self.at(0.0).az.max(self.at(end).az);
+        for n in -1..=1 {
+            let s = (0.25 * PI + f64::from(n) * PI + self.phi) / self.psi;
+            if s > 0.0 && s < end {
+                peak = peak.max(self.at(s).az);
+            }
+        }
+        peak
+    }
+
     fn at(&self, s: f64) -> Kinematics {
         let s = s.min(self.duration());
         let e = self.r * (-self.psi * s).exp();
@@ -435,8 +449,17 @@ pub fn replan(
             outcome,
         );
     }
-    // Braking to rest at h_end: the plan's own braking arc if it needs no more than T_plan.
+    // A profile without a plan from here flies the minimum-time law instead.
+    let fallback = || match BangBang::new(z, v, cap.a_fall(), cap.a_plan()) {
+        Some(p) => (Plan::BangBang(p), Outcome::Fallback),
+        None => (Plan::Braking(Braking::to_rest(z, v.min(-1e-9))), Outcome::Fallback),
+    };
+    // Braking to rest at h_end: the plan's own braking arc if it needs no more than T_plan
+    // (at rest or rising there is nothing to brake: the minimum-time law).
     let braking = || {
+        if v >= 0.0 {
+            return fallback();
+        }
         let b = Braking::to_rest(z, v);
         let outcome = if b.deceleration() <= cap.a_plan() * (1.0 + 1e-9) {
             Outcome::Planned
@@ -444,11 +467,6 @@ pub fn replan(
             Outcome::Braking
         };
         (Plan::Braking(b), outcome)
-    };
-    // A profile without a plan from here flies the minimum-time law instead.
-    let fallback = || match BangBang::new(z, v, cap.a_fall(), cap.a_plan()) {
-        Some(p) => (Plan::BangBang(p), Outcome::Fallback),
-        None => (Plan::Braking(Braking::to_rest(z, v)), Outcome::Fallback),
     };
     let past_plan_curve = v < 0.0 && z < stop(cap.a_plan());
     match shape {
@@ -467,6 +485,9 @@ pub fn replan(
                 return braking();
             }
             match FalseZeroPlan::new(*psi, z, v) {
+                // Close to h_end and fast, the false zero touches down softly only by braking
+                // harder than the plan may: brake instead.
+                Some(p) if p.peak_accel() > cap.a_plan() * (1.0 + 1e-9) => braking(),
                 Some(p) => (Plan::FalseZero(p), Outcome::Planned),
                 None => fallback(),
             }
@@ -570,8 +591,13 @@ pub fn shape_for(
         K::MinimumEnergy => {
             let beta = options.beta.unwrap_or_else(|| beta_star(vehicle, h));
             let c = beta / (alpha * alpha);
+            // The false zero brakes hardest at psi t = pi/2, with 2 psi^2 D e^(-pi/2): where that
+            // is more than the plan's thrust gives (a heavy vehicle, a large reserve), the
+            // curve is slowed (a larger beta) until it fits.
+            let d = h * PI.exp() / (1.0 + PI.exp());
+            let fits = ((vehicle.accel_max() - vehicle.g) / (2.0 * d * (-FRAC_PI_2).exp())).sqrt();
             Shape::MinimumEnergy {
-                psi: 1.0 / (2f64.sqrt() * c.powf(0.25)),
+                psi: (1.0 / (2f64.sqrt() * c.powf(0.25))).min(fits),
             }
         }
         K::VelocityPenalized => {
