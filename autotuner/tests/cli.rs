@@ -586,7 +586,8 @@ fn reference_fmu_in_the_plant_slot_names_the_variable() {
             &r,
             2,
             "--fmu-dir",
-            &[utf8(&d.join(PLANT)), "variable 'thrust_cmd'", "missing"],
+            // LandingReference has a thrust_cmd input (its guidance reads it), but no z output.
+            &[utf8(&d.join(PLANT)), "variable 'z'", "missing"],
         );
     }
 }
@@ -618,12 +619,7 @@ fn plant_fmu_problems_name_the_flag_that_gave_the_file() {
         // The reference where the plant should be: --plant-fmu, the file and the variable.
         let wrong = real.join(REFERENCE);
         let r = run(&["evaluate", "--fmu-dir", utf8(&real), "--plant-fmu", utf8(&wrong)]);
-        assert_fails(
-            &r,
-            2,
-            "--plant-fmu",
-            &[utf8(&wrong), "variable 'thrust_cmd'", "missing"],
-        );
+        assert_fails(&r, 2, "--plant-fmu", &[utf8(&wrong), "variable 'z'", "missing"]);
         assert!(r.stdout.is_empty(), "{}", r.stdout);
         // A good plant and a broken reference in the folder: --fmu-dir's problem.
         let root = scratch();
@@ -1109,7 +1105,8 @@ fn tune_in_px4_space_writes_px4_parameters_in_range() {
         utf8(&out),
     ]);
     assert_ok(&r);
-    assert!(!r.stderr.contains("warning"), "{}", r.stderr);
+    // PX4's box keeps PX4's parameters in range (ArduPilot's velocity gain may still not be).
+    assert!(!r.stderr.contains("PX4's documented range"), "{}", r.stderr);
     // The cost map is drawn over the box searched: PX4's.
     let map = assert_svg(&out.join("minimum_energy_cost_map.svg"));
     assert!(

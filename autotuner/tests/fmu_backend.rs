@@ -119,7 +119,8 @@ fn wrong_fmu_in_a_slot_names_the_variable() {
     })
     .expect_err("must be refused")
     .to_string();
-    assert!(e.contains("variable 'thrust_cmd'"), "{e}");
+    // It has a thrust_cmd input (the guidance reads the command), but no z output.
+    assert!(e.contains("variable 'z'") && e.contains("missing"), "{e}");
     // The plant where the sensing chain should be.
     let e = FmuSet::load(&FmuPaths {
         sensing: dir.join("QuadrotorPlant.fmu"),

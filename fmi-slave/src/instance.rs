@@ -22,18 +22,23 @@ use crate::xml::{instantiation_token, FmiVersion};
 /// `loggingOn = fmi3False`, then any logging is disabled and the logMessage callback function
 /// must not be called by the FMU"; FMI 2.0 2.1.5: "`logger` should only be called for log
 /// categories that were enabled"); `fmi*SetDebugLogging` switches them.
-pub const LOG_CATEGORIES: [(&str, &str); 5] = [
+pub const LOG_CATEGORIES: [(&str, &str); 6] = [
     ("logEvents", "State transitions of the FMI state machine"),
     ("logStatusDiscard", "Calls that returned Discard"),
     ("logStatusError", "Calls that returned Error"),
     ("logStatusFatal", "Calls that returned Fatal"),
     ("logCalls", "Every FMI call with its arguments"),
+    (
+        "logModel",
+        "What the model reports once during a step (status OK), e.g. an impossible landing",
+    ),
 ];
 const EVENTS: usize = 0;
 const DISCARD: usize = 1;
 const ERROR: usize = 2;
 // bit 3, logStatusFatal: declared for hosts that name it; the FMU never returns Fatal
 const CALLS: usize = 4;
+const MODEL: usize = 5;
 const ALL_CATEGORIES: u8 = (1 << LOG_CATEGORIES.len()) - 1;
 
 /// The status the layer returns; the numeric values are those of both `fmi2Status` and
@@ -718,6 +723,9 @@ impl<M: Model> Instance<M> {
         }
         self.model.do_step(t, h).map_err(error)?;
         self.time = t + h;
+        while let Some(msg) = self.model.take_message() {
+            self.log_if(MODEL, || msg);
+        }
         Ok(())
     }
 

@@ -387,6 +387,13 @@ pub trait Model: Clone + Default + Send + 'static {
     /// Advances the model from `t` to `t + h`.
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), String>;
 
+    /// A message the model has for the host after a step (an event it reports once, not an
+    /// error: the step succeeded). The layer takes them after every successful doStep and
+    /// logs them with status OK under `logModel`. None by default.
+    fn take_message(&mut self) -> Option<String> {
+        None
+    }
+
     /// Writes the complete model state.
     fn save(&self, w: &mut StateWriter);
 

@@ -87,8 +87,22 @@ fn fmi2_description_contents() {
         .unwrap()
         .attribute("start")
         .is_none());
-    let cats = doc.descendants().filter(|n| n.has_tag_name("Category")).count();
-    assert_eq!(cats, 5);
+    let cats: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("Category"))
+        .filter_map(|n| n.attribute("name"))
+        .collect();
+    assert_eq!(
+        cats,
+        [
+            "logEvents",
+            "logStatusDiscard",
+            "logStatusError",
+            "logStatusFatal",
+            "logCalls",
+            "logModel"
+        ]
+    );
 }
 
 #[test]

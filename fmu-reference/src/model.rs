@@ -1,13 +1,43 @@
 //! LandingReference: the altitude reference of one landing profile (Sections 5-7, corrected as
 //! in NOTES.md) with its velocity, acceleration and feedforward thrust, behind the FMI layer.
 //! The outputs after a step ending at time t are the profile sampled at t.
+//!
+//! `guidance = open_loop` (the default) is the profile planned once for the vehicle parameters,
+//! the paper's reference; the inputs are not read. `guidance = replan` is
+//! [`landing::guidance`]: every step replans the profile from the inputs held over it (the
+//! estimate `z_est`, `vz_est` and the accelerometer `az_meas` of AltitudeSensing, the
+//! `thrust_cmd` of AltitudeController) for the vehicle it learns in flight; the vehicle
+//! parameters are then its prior (the nominal vehicle, not one lowered by the thrust margin:
+//! `thrust_max` is what the altitude loop may command).
 
 use fmi_slave::{
     Causality as C, DefaultExperiment, EnumItem, EnumerationType, Initial, Model, ModelInfo, StateError, StateReader,
     StateWriter, Value, VarType, Variability as V, Variable,
 };
+use landing::guidance::{default_reserve, Guidance, GuidanceConfig, GuidanceInputs, Outcome};
 use landing::{build, Descent, Profile, ProfileKind, ProfileOptions, Sample, Vehicle};
 use std::sync::Arc;
+
+/// The `guidance` enumeration (values 1, 2).
+pub static GUIDANCE: EnumerationType = EnumerationType {
+    name: "LandingGuidance",
+    description: "What the reference flies",
+    items: &[
+        EnumItem {
+            name: "open_loop",
+            description: "The profile planned once for the vehicle parameters (the paper's reference)",
+        },
+        EnumItem {
+            name: "replan",
+            description:
+                "Replanned every step from the estimate for the vehicle learned in flight, keeping thrust_reserve",
+        },
+    ],
+};
+
+/// The share of the vehicle's T_max the altitude loop may command when `thrust_max` is 0 (the
+/// Parrot support package's totalThrustMaxRelative).
+pub const DEFAULT_THRUST_SHARE: f64 = 0.92;
 
 /// The `profile` enumeration, in the order of [`ProfileKind::ALL`] (values 1..=5).
 pub static PROFILE: EnumerationType = EnumerationType {
@@ -49,6 +79,20 @@ pub mod vr {
     pub const THRUST_FF: u32 = 4;
     /// The descent is over.
     pub const LANDED: u32 = 5;
+    /// Estimated altitude [m] (input, replan).
+    pub const Z_EST: u32 = 6;
+    /// Estimated vertical velocity [m/s] (input, replan).
+    pub const VZ_EST: u32 = 7;
+    /// Measured vertical acceleration [m/s2] (input, replan).
+    pub const AZ_MEAS: u32 = 8;
+    /// The applied thrust command [N] (input, replan).
+    pub const THRUST_CMD: u32 = 9;
+    /// The learned hover thrust [N].
+    pub const HOVER_THRUST: u32 = 10;
+    /// The learned thrust ceiling [N].
+    pub const THRUST_CEILING: u32 = 11;
+    /// No landing is possible with the estimated thrust (replan).
+    pub const INFEASIBLE: u32 = 12;
     /// The profile (enumeration).
     pub const PROFILE: u32 = 20;
     /// Start altitude [m].
@@ -63,13 +107,25 @@ pub mod vr {
     pub const T_LAND: u32 = 25;
     /// Largest touchdown speed [m/s] (energy_optimal only; 0: at rest).
     pub const V_TOUCHDOWN: u32 = 26;
+    /// Open loop or replan (enumeration).
+    pub const GUIDANCE: u32 = 27;
+    /// Share of the estimated thrust a replanned profile uses (0: the profile's default).
+    pub const THRUST_RESERVE: u32 = 28;
+    /// The most the altitude loop may command [N] (0: 92 % of T_max).
+    pub const THRUST_MAX: u32 = 29;
+    /// The estimate's delay [periods].
+    pub const DELAY: u32 = 32;
+    /// Accelerometer noise per sample [m/s2].
+    pub const ACCEL_NOISE: u32 = 33;
+    /// The slowest motor lag the ceiling learner allows for [s].
+    pub const TAU_MAX: u32 = 34;
     /// Descent duration [s] (calculated).
     pub const DURATION: u32 = 30;
     /// The beta in use (calculated).
     pub const BETA_USED: u32 = 31;
 }
 
-const TABLE: [Variable; 26] = fmu_vehicle::with_vehicle([
+const TABLE: [Variable; 39] = fmu_vehicle::with_vehicle([
     Variable::time(0),
     Variable::output("z_ref", vr::Z_REF, "m", "Altitude reference"),
     Variable::output("vz_ref", vr::VZ_REF, "m/s", "Vertical velocity reference"),
@@ -77,6 +133,44 @@ const TABLE: [Variable; 26] = fmu_vehicle::with_vehicle([
     Variable::output("thrust_ff", vr::THRUST_FF, "N", "Feedforward thrust m (az_ref + g)"),
     Variable::new("landed", vr::LANDED, VarType::Boolean, C::Output, V::Discrete)
         .description("The descent is over (z_ref held at h_end)"),
+    Variable::input(
+        "z_est",
+        vr::Z_EST,
+        "m",
+        "Estimated altitude (AltitudeSensing's z_est; replan)",
+    ),
+    Variable::input(
+        "vz_est",
+        vr::VZ_EST,
+        "m/s",
+        "Estimated vertical velocity (AltitudeSensing's vz_est; replan)",
+    ),
+    Variable::input(
+        "az_meas",
+        vr::AZ_MEAS,
+        "m/s2",
+        "Measured vertical acceleration, delayed like the estimate (AltitudeSensing's az_imu; replan)",
+    ),
+    Variable::input(
+        "thrust_cmd",
+        vr::THRUST_CMD,
+        "N",
+        "The thrust command applied now (AltitudeController's thrust_cmd; replan)",
+    ),
+    Variable::discrete_output(
+        "hover_thrust",
+        vr::HOVER_THRUST,
+        "N",
+        "The hover thrust learned in flight (replan; open_loop: m g)",
+    ),
+    Variable::discrete_output(
+        "thrust_ceiling",
+        vr::THRUST_CEILING,
+        "N",
+        "The thrust ceiling learned in flight (replan; open_loop: thrust_max)",
+    ),
+    Variable::new("infeasible", vr::INFEASIBLE, VarType::Boolean, C::Output, V::Discrete)
+        .description("No landing is possible with the estimated thrust: braking at thrust_max (replan)"),
     Variable::new(
         "profile",
         vr::PROFILE,
@@ -134,6 +228,50 @@ const TABLE: [Variable; 26] = fmu_vehicle::with_vehicle([
         "Largest touchdown speed, energy_optimal only (0: touch down at rest)",
     ),
     Variable::new(
+        "guidance",
+        vr::GUIDANCE,
+        VarType::Enumeration(&GUIDANCE),
+        C::Parameter,
+        V::Fixed,
+    )
+    .description("What the reference flies"),
+    Variable::parameter(
+        "thrust_reserve",
+        vr::THRUST_RESERVE,
+        "1",
+        0.0,
+        1.0,
+        "Share of the estimated thrust a replanned profile uses, the rest is the feedback's (0: the profile's default)",
+    ),
+    Variable::parameter(
+        "thrust_max",
+        vr::THRUST_MAX,
+        "N",
+        0.0,
+        1e6,
+        "The most the altitude loop may command (replan; 0: 92 % of T_max, totalThrustMaxRelative)",
+    ),
+    Variable::new("delay", vr::DELAY, VarType::Int32, C::Parameter, V::Fixed)
+        .min(0.0)
+        .max(1000.0)
+        .description("Periods the estimate and the accelerometer lag the plant (AltitudeSensing's delay; replan)"),
+    Variable::parameter(
+        "accel_noise",
+        vr::ACCEL_NOISE,
+        "m/s2",
+        1e-3,
+        100.0,
+        "Accelerometer noise per sample, the hover-thrust filter's R = accel_noise^2 (replan)",
+    ),
+    Variable::parameter(
+        "tau_max",
+        vr::TAU_MAX,
+        "s",
+        0.0,
+        1.0,
+        "The slowest motor lag the thrust-ceiling learner allows for (replan)",
+    ),
+    Variable::new(
         "duration",
         vr::DURATION,
         VarType::Float64,
@@ -154,7 +292,7 @@ const TABLE: [Variable; 26] = fmu_vehicle::with_vehicle([
     .description("The beta in use (0 for minimum_time)"),
 ]);
 
-/// The parameters that define a profile.
+/// The parameters that define a profile and its guidance.
 #[derive(Debug, Clone, PartialEq)]
 struct Params {
     vehicle: Vehicle,
@@ -166,6 +304,13 @@ struct Params {
     beta: f64,
     t_land: f64,
     v_touchdown: f64,
+    /// Enumeration value 1 (open loop), 2 (replan).
+    guidance: i32,
+    thrust_reserve: f64,
+    thrust_max: f64,
+    delay: i32,
+    accel_noise: f64,
+    tau_max: f64,
 }
 
 impl Default for Params {
@@ -179,14 +324,19 @@ impl Default for Params {
             beta: 0.0,
             t_land: 0.0,
             v_touchdown: 0.0,
+            guidance: 1,
+            thrust_reserve: 0.0,
+            thrust_max: 0.0,
+            delay: 1,
+            accel_noise: 0.273,
+            tau_max: 0.03,
         }
     }
 }
 
 impl Params {
-    /// The profile the parameters define, or why there is none.
-    fn build(&self) -> Result<Arc<dyn Profile>, String> {
-        let kind = usize::try_from(self.profile - 1)
+    fn kind(&self) -> Result<ProfileKind, String> {
+        usize::try_from(self.profile - 1)
             .ok()
             .and_then(|i| ProfileKind::ALL.get(i).copied())
             .ok_or_else(|| {
@@ -195,28 +345,83 @@ impl Params {
                     self.profile,
                     ProfileKind::ALL.len()
                 )
-            })?;
-        let descent = Descent::new(self.h_start, self.h_end, self.t_start).map_err(|e| e.to_string())?;
-        let options = ProfileOptions {
+            })
+    }
+
+    fn options(&self) -> ProfileOptions {
+        ProfileOptions {
             beta: (self.beta > 0.0).then_some(self.beta),
             t_land: (self.t_land > 0.0).then_some(self.t_land),
             // 0 is every profile's default; anything else (NaN too) is checked by `build`.
             v_touchdown: (self.v_touchdown != 0.0).then_some(self.v_touchdown),
-        };
-        build(kind, &self.vehicle, descent, options)
+        }
+    }
+
+    /// The profile the parameters define, or why there is none.
+    fn build(&self) -> Result<Arc<dyn Profile>, String> {
+        let kind = self.kind()?;
+        let descent = Descent::new(self.h_start, self.h_end, self.t_start).map_err(|e| e.to_string())?;
+        build(kind, &self.vehicle, descent, self.options())
             .map(Arc::from)
             .map_err(|e| format!("{kind}: {e}"))
     }
+
+    /// The guidance the parameters define (replan), or why there is none; None for open loop.
+    fn guidance(&self, sample_time: f64) -> Result<Option<GuidanceConfig>, String> {
+        if self.guidance != 2 {
+            return Ok(None);
+        }
+        let kind = self.kind()?;
+        let descent = Descent::new(self.h_start, self.h_end, self.t_start).map_err(|e| e.to_string())?;
+        let thrust_max = if self.thrust_max > 0.0 {
+            self.thrust_max
+        } else {
+            DEFAULT_THRUST_SHARE * self.vehicle.thrust_max()
+        };
+        let mut c = GuidanceConfig::new(
+            kind,
+            descent,
+            self.options(),
+            self.vehicle,
+            thrust_max,
+            self.accel_noise,
+        );
+        c.thrust_reserve = if self.thrust_reserve > 0.0 {
+            self.thrust_reserve
+        } else {
+            default_reserve(kind)
+        };
+        c.sample_time = sample_time;
+        c.delay = usize::try_from(self.delay).map_err(|_| format!("delay = {} must be >= 0", self.delay))?;
+        c.ceiling.tau_max = self.tau_max;
+        c.validate().map_err(|e| format!("guidance: {e}"))?;
+        Ok(Some(c))
+    }
 }
 
-/// The FMU's model: the parameters, the profile they define, the time of the last step's end
-/// and the profile sampled there (computed once per step, read by every get).
+/// The inputs of the replanning guidance, with their start values (hovering at the default
+/// h_start with the Rolling Spider's hover thrust).
+fn default_inputs() -> GuidanceInputs {
+    GuidanceInputs {
+        z_est: 2.0,
+        vz_est: 0.0,
+        az_meas: 0.0,
+        thrust_cmd: Vehicle::rolling_spider().hover_thrust(),
+    }
+}
+
+/// The FMU's model: the parameters, the profile they define, the guidance (replan), the time
+/// of the last step's end and the reference there (computed once per step, read by every get).
 #[derive(Debug, Clone)]
 pub struct LandingReference {
     params: Params,
+    inputs: GuidanceInputs,
     profile: Arc<dyn Profile>,
+    guidance: Option<Guidance>,
     t: f64,
     now: Sample,
+    /// What the guidance reported in the last step, for the host's log.
+    messages: Vec<String>,
 }
 
 impl LandingReference {
@@ -224,16 +429,25 @@ impl LandingReference {
         let now = profile.sample(t);
         LandingReference {
             params,
+            inputs: default_inputs(),
             profile,
+            guidance: None,
             t,
             now,
+            messages: Vec::new(),
         }
     }
 
     fn move_to(&mut self, t: f64) {
         self.t = t;
-        self.now = self.profile.sample(t);
+        self.now = match &self.guidance {
+            Some(g) => g.output().sample,
+            None => self.profile.sample(t),
+        };
     }
+
+    /// The sample time the guidance assumes: the default experiment's step (the loop's period).
+    const SAMPLE_TIME: f64 = 0.005;
 }
 
 impl Default for LandingReference {
@@ -249,12 +463,13 @@ impl Model for LandingReference {
         model_name: "LandingReference",
         model_identifier: "LandingReference",
         description: "Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, \
-                      velocity penalized, energy optimal; Parrot Rolling Spider defaults)",
+                      velocity penalized, energy optimal; Parrot Rolling Spider defaults), open loop or \
+                      replanned every step from the estimate",
         generation_tool: concat!("fmu-reference ", env!("CARGO_PKG_VERSION"), " (fmi-slave)"),
         default_experiment: DefaultExperiment {
             start_time: 0.0,
             stop_time: 5.0,
-            step_size: 0.005,
+            step_size: LandingReference::SAMPLE_TIME,
         },
     };
     const VARIABLES: &'static [Variable] = &TABLE;
@@ -263,20 +478,37 @@ impl Model for LandingReference {
     fn get(&self, vr: u32) -> Value {
         let s = &self.now;
         let p = &self.params;
+        let out = self.guidance.as_ref().map(Guidance::output);
         let x = match vr {
             vr::Z_REF => s.z,
             vr::VZ_REF => s.vz,
             vr::AZ_REF => s.az,
             vr::THRUST_FF => s.thrust_ff,
             vr::LANDED => return Value::Boolean(s.landed),
+            vr::Z_EST => self.inputs.z_est,
+            vr::VZ_EST => self.inputs.vz_est,
+            vr::AZ_MEAS => self.inputs.az_meas,
+            vr::THRUST_CMD => self.inputs.thrust_cmd,
+            vr::HOVER_THRUST => out.map_or(p.vehicle.hover_thrust(), |o| o.hover_thrust),
+            vr::THRUST_CEILING => out.map_or(p.vehicle.thrust_max(), |o| o.thrust_ceiling),
+            vr::INFEASIBLE => return Value::Boolean(out.is_some_and(|o| o.outcome == Some(Outcome::Infeasible))),
             vr::PROFILE => return Value::Enumeration(p.profile),
+            vr::GUIDANCE => return Value::Enumeration(p.guidance),
             vr::H_START => p.h_start,
             vr::H_END => p.h_end,
             vr::T_START => p.t_start,
             vr::BETA => p.beta,
             vr::T_LAND => p.t_land,
             vr::V_TOUCHDOWN => p.v_touchdown,
-            vr::DURATION => self.profile.duration(),
+            vr::THRUST_RESERVE => p.thrust_reserve,
+            vr::THRUST_MAX => p.thrust_max,
+            vr::DELAY => return Value::Int32(p.delay),
+            vr::ACCEL_NOISE => p.accel_noise,
+            vr::TAU_MAX => p.tau_max,
+            vr::DURATION => match &self.guidance {
+                Some(g) => g.planned_duration(),
+                None => self.profile.duration(),
+            },
             vr::BETA_USED => self.profile.beta().unwrap_or(0.0),
             other => return fmu_vehicle::get(&p.vehicle, other).unwrap_or(Value::Float64(f64::NAN)),
         };
@@ -286,14 +518,25 @@ impl Model for LandingReference {
     #[inline]
     fn set(&mut self, vr: u32, value: Value) {
         let p = &mut self.params;
+        let i = &mut self.inputs;
         match (vr, value) {
+            (vr::Z_EST, Value::Float64(x)) => i.z_est = x,
+            (vr::VZ_EST, Value::Float64(x)) => i.vz_est = x,
+            (vr::AZ_MEAS, Value::Float64(x)) => i.az_meas = x,
+            (vr::THRUST_CMD, Value::Float64(x)) => i.thrust_cmd = x,
             (vr::PROFILE, Value::Enumeration(i)) => p.profile = i,
+            (vr::GUIDANCE, Value::Enumeration(i)) => p.guidance = i,
             (vr::H_START, Value::Float64(x)) => p.h_start = x,
             (vr::H_END, Value::Float64(x)) => p.h_end = x,
             (vr::T_START, Value::Float64(x)) => p.t_start = x,
             (vr::BETA, Value::Float64(x)) => p.beta = x,
             (vr::T_LAND, Value::Float64(x)) => p.t_land = x,
             (vr::V_TOUCHDOWN, Value::Float64(x)) => p.v_touchdown = x,
+            (vr::THRUST_RESERVE, Value::Float64(x)) => p.thrust_reserve = x,
+            (vr::THRUST_MAX, Value::Float64(x)) => p.thrust_max = x,
+            (vr::DELAY, Value::Int32(n)) => p.delay = n,
+            (vr::ACCEL_NOISE, Value::Float64(x)) => p.accel_noise = x,
+            (vr::TAU_MAX, Value::Float64(x)) => p.tau_max = x,
             (other, value) => {
                 fmu_vehicle::set(&mut p.vehicle, other, value);
             }
@@ -302,13 +545,25 @@ impl Model for LandingReference {
 
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
         self.profile = self.params.build()?;
+        self.guidance = match self.params.guidance(Self::SAMPLE_TIME)? {
+            Some(c) => Some(Guidance::new(c).map_err(|e| format!("guidance: {e}"))?),
+            None => None,
+        };
         self.move_to(start_time);
         Ok(())
     }
 
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
+        if let Some(g) = self.guidance.as_mut() {
+            g.step(t, h, &self.inputs).map_err(|e| format!("guidance: {e}"))?;
+            self.messages.extend(g.take_notices().iter().map(ToString::to_string));
+        }
         self.move_to(t + h);
         Ok(())
+    }
+
+    fn take_message(&mut self) -> Option<String> {
+        self.messages.pop()
     }
 
     fn save(&self, w: &mut StateWriter) {
@@ -318,12 +573,30 @@ impl Model for LandingReference {
         for x in [p.h_start, p.h_end, p.t_start, p.beta, p.t_land, p.v_touchdown, self.t] {
             w.f64(x);
         }
+        w.i32(p.guidance);
+        w.i32(p.delay);
+        for x in [p.thrust_reserve, p.thrust_max, p.accel_noise, p.tau_max] {
+            w.f64(x);
+        }
+        let i = &self.inputs;
+        for x in [i.z_est, i.vz_est, i.az_meas, i.thrust_cmd] {
+            w.f64(x);
+        }
+        let numbers = self.guidance.as_ref().map(Guidance::to_numbers).unwrap_or_default();
+        w.u64(numbers.len() as u64);
+        for x in numbers {
+            // NaN where the guidance has no value (its plan's end outside the descent).
+            w.f64(x);
+        }
     }
 
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
         let vehicle = fmu_vehicle::load(r)?;
         let profile = r.i32()?;
         let [h_start, h_end, t_start, beta, t_land, v_touchdown, t] = [(); 7].map(|()| r.f64());
+        let guidance = r.i32()?;
+        let delay = r.i32()?;
+        let [thrust_reserve, thrust_max, accel_noise, tau_max] = [(); 4].map(|()| r.f64());
         let params = Params {
             vehicle,
             profile,
@@ -333,8 +606,35 @@ impl Model for LandingReference {
             beta: beta?,
             t_land: t_land?,
             v_touchdown: v_touchdown?,
+            guidance,
+            thrust_reserve: thrust_reserve?,
+            thrust_max: thrust_max?,
+            delay,
+            accel_noise: accel_noise?,
+            tau_max: tau_max?,
         };
+        let [z_est, vz_est, az_meas, thrust_cmd] = [(); 4].map(|()| r.f64());
+        let inputs = GuidanceInputs {
+            z_est: z_est?,
+            vz_est: vz_est?,
+            az_meas: az_meas?,
+            thrust_cmd: thrust_cmd?,
+        };
+        let n = r.u64()?;
+        if n > r.remaining() as u64 / 8 {
+            return Err(StateError(format!("a guidance state of {n} numbers does not fit")));
+        }
+        let numbers = (0..n).map(|_| r.f64_raw()).collect::<Result<Vec<_>, _>>()?;
         let profile = params.build().map_err(StateError)?;
-        Ok(LandingReference::new(params, profile, t?))
+        let mut model = LandingReference::new(params, profile, t?);
+        model.inputs = inputs;
+        model.guidance = match (model.params.guidance(Self::SAMPLE_TIME).map_err(StateError)?, n) {
+            (None, 0) => None,
+            (Some(c), _) => Some(Guidance::from_numbers(c, &numbers).map_err(|e| StateError(e.to_string()))?),
+            (None, _) => return Err(StateError("an open-loop reference with a guidance state".into())),
+        };
+        let t = model.t;
+        model.move_to(t);
+        Ok(model)
     }
 }

@@ -491,3 +491,62 @@ fn plans_never_produce_nan_from_any_state() {
         }
     }
 }
+
+#[test]
+fn a_restored_guidance_continues_bit_for_bit() {
+    // Save mid-landing (every profile, a heavy and weak plant so that the estimators and the
+    // braking law are all in play), restore, and fly both on: the same outputs, to the bit.
+    let plant = Vehicle {
+        mass: nominal().mass * 1.08,
+        omega_max: nominal().omega_max * 0.9,
+        ..nominal()
+    };
+    for kind in ProfileKind::ALL {
+        let mut g = Guidance::new(config(kind)).expect("guidance");
+        let mut p = Plant::new(plant, H_START, 0.0).expect("plant");
+        let mut u = nominal().hover_thrust();
+        let mut t = 0.0;
+        let mut fly = |g: &mut Guidance, p: &mut Plant, u: &mut f64, t: &mut f64| {
+            let seen = p.output();
+            let out = g
+                .step(
+                    *t,
+                    DT,
+                    &GuidanceInputs {
+                        z_est: seen.z,
+                        vz_est: seen.vz,
+                        az_meas: seen.az,
+                        thrust_cmd: *u,
+                    },
+                )
+                .expect("step");
+            p.step(*u, DT).expect("plant");
+            let r = out.sample;
+            *u = (r.thrust_ff + 2.0 * (r.z - p.state().z) + 0.5 * (r.vz - p.state().vz)).clamp(0.0, thrust_max());
+            *t += DT;
+            out
+        };
+        for _ in 0..((T_START + 0.5) / DT) as usize {
+            fly(&mut g, &mut p, &mut u, &mut t);
+        }
+        let numbers = g.to_numbers();
+        let mut restored = Guidance::from_numbers(config(kind), &numbers).expect("restore");
+        assert_eq!(restored.to_numbers().len(), numbers.len());
+        let (mut p2, mut u2, mut t2) = (p.clone(), u, t);
+        for _ in 0..400 {
+            let a = fly(&mut g, &mut p, &mut u, &mut t);
+            let b = fly(&mut restored, &mut p2, &mut u2, &mut t2);
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "{kind}");
+        }
+        // Garbage is refused, never a panic.
+        for cut in [0, 1, numbers.len() / 2, numbers.len() - 1] {
+            assert!(Guidance::from_numbers(config(kind), &numbers[..cut]).is_err());
+        }
+        let mut bent = numbers.clone();
+        bent[1] = f64::NAN;
+        assert!(Guidance::from_numbers(config(kind), &bent).is_err());
+        let mut longer = numbers.clone();
+        longer.push(0.0);
+        assert!(Guidance::from_numbers(config(kind), &longer).is_err());
+    }
+}

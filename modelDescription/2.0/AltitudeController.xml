@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{cc52e9b9-9757-4e57-e320-da085b19ae28}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{1100315c-d05f-8847-0367-6ea6c9735849}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="N"/>
@@ -18,6 +18,7 @@
     <Category name="logStatusError" description="Calls that returned Error"/>
     <Category name="logStatusFatal" description="Calls that returned Fatal"/>
     <Category name="logCalls" description="Every FMI call with its arguments"/>
+    <Category name="logModel" description="What the model reports once during a step (status OK), e.g. an impossible landing"/>
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
   <ModelVariables>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{68465ac6-32db-dcee-da93-aa256f00e110}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{ae59718b-7b57-3a77-904c-c05af2275b53}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -15,6 +15,7 @@
     <Category name="logStatusError" description="Calls that returned Error"/>
     <Category name="logStatusFatal" description="Calls that returned Fatal"/>
     <Category name="logCalls" description="Every FMI call with its arguments"/>
+    <Category name="logModel" description="What the model reports once during a step (status OK), e.g. an impossible landing"/>
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
   <ModelVariables>

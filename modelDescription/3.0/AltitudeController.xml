@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{ac45fcda-5093-fc1b-c595-5fd91a9ed86f}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{6def76ff-f86a-11a9-fa4b-c5b29d20de7a}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="N"/>
@@ -37,6 +37,7 @@
     <Category name="logStatusError" description="Calls that returned Error"/>
     <Category name="logStatusFatal" description="Calls that returned Fatal"/>
     <Category name="logCalls" description="Every FMI call with its arguments"/>
+    <Category name="logModel" description="What the model reports once during a step (status OK), e.g. an impossible landing"/>
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
   <ModelVariables>

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeSensing" instantiationToken="{f47396f4-9bbb-5b09-7d62-42b44f7a60d5}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeSensing" instantiationToken="{01254c95-d76b-5042-2a9f-6c9b8f3eb0ee}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -23,6 +23,7 @@
     <Category name="logStatusError" description="Calls that returned Error"/>
     <Category name="logStatusFatal" description="Calls that returned Fatal"/>
     <Category name="logCalls" description="Every FMI call with its arguments"/>
+    <Category name="logModel" description="What the model reports once during a step (status OK), e.g. an impossible landing"/>
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
   <ModelVariables>

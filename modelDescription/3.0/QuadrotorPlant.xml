@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{0528f091-9bc6-6e11-213e-cfdc02f0b76f}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{cec57763-88b6-85af-c424-a5afb1a04ef6}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="QuadrotorPlant" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -33,6 +33,7 @@
     <Category name="logStatusError" description="Calls that returned Error"/>
     <Category name="logStatusFatal" description="Calls that returned Fatal"/>
     <Category name="logCalls" description="Every FMI call with its arguments"/>
+    <Category name="logModel" description="What the model reports once during a step (status OK), e.g. an impossible landing"/>
   </LogCategories>
   <DefaultExperiment startTime="0.0" stopTime="5.0" stepSize="0.005"/>
   <ModelVariables>

@@ -15,7 +15,7 @@
 //!   the parameters and enters/exits initialisation. [`FmuSet::instantiations`] counts them.
 
 use crate::error::{Error, Result};
-use crate::scenario::{Scenario, SensingMode};
+use crate::scenario::{GuidanceMode, Scenario, SensingMode};
 use crate::sim::{Backend, BackendInfo, Estimate, FmuInfo, Kinematics, Started};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
@@ -547,9 +547,15 @@ struct ReferenceVars {
     reals: [u32; 3],
     duration: Var,
     vehicle: VehicleVars,
+    guidance: Var,
+    delay: Var,
+    /// thrust_reserve, thrust_max, accel_noise.
+    guidance_reals: [Var; 3],
+    /// z_est, vz_est, az_meas, thrust_cmd (one set call per period, replan only).
+    inputs: [u32; 4],
 }
 
-const REFERENCE_SPECS: [Spec; 10] = [
+const REFERENCE_SPECS: [Spec; 19] = [
     spec("profile", "parameter", INT, None),
     spec("h_start", "parameter", REAL, Some("m")),
     spec("h_end", "parameter", REAL, Some("m")),
@@ -560,6 +566,15 @@ const REFERENCE_SPECS: [Spec; 10] = [
     spec("vz_ref", "output", REAL, Some("m/s")),
     spec("thrust_ff", "output", REAL, Some("N")),
     spec("duration", "calculatedParameter", REAL, Some("s")),
+    spec("guidance", "parameter", INT, None),
+    spec("delay", "parameter", INT, None),
+    spec("thrust_reserve", "parameter", REAL, None),
+    spec("thrust_max", "parameter", REAL, Some("N")),
+    spec("accel_noise", "parameter", REAL, Some("m/s2")),
+    spec("z_est", "input", REAL, Some("m")),
+    spec("vz_est", "input", REAL, Some("m/s")),
+    spec("az_meas", "input", REAL, Some("m/s2")),
+    spec("thrust_cmd", "input", REAL, Some("N")),
 ];
 
 impl ReferenceVars {
@@ -575,6 +590,10 @@ impl ReferenceVars {
             reals: [v[6].vr, v[7].vr, v[8].vr],
             duration: v[9],
             vehicle: VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?,
+            guidance: v[10],
+            delay: v[11],
+            guidance_reals: [v[12], v[13], v[14]],
+            inputs: [v[15].vr, v[16].vr, v[17].vr, v[18].vr],
         })
     }
 }
@@ -1117,6 +1136,8 @@ pub struct FmuBackend {
     used: bool,
     /// The sensing instance was initialised by the last start (it needs a reset first).
     sensing_used: bool,
+    /// The reference replans from its inputs in this run (they are set every period).
+    guided: bool,
 }
 
 impl fmt::Debug for FmuBackend {
@@ -1158,6 +1179,7 @@ impl FmuBackend {
             info: set.backend_info(),
             used: false,
             sensing_used: false,
+            guided: false,
         })
     }
 
@@ -1270,6 +1292,14 @@ impl FmuBackend {
     }
 }
 
+/// The LandingReference's `guidance` enumeration value (1 open loop, 2 replan).
+pub fn guidance_enum(g: GuidanceMode) -> i32 {
+    match g {
+        GuidanceMode::OpenLoop => 1,
+        GuidanceMode::Replan => 2,
+    }
+}
+
 /// The LandingReference's `profile` enumeration value (1..=5, the order of `ProfileKind::ALL`).
 pub fn profile_enum(kind: ProfileKind) -> i32 {
     match kind {
@@ -1306,8 +1336,20 @@ impl Backend for FmuBackend {
             self.plant.set_real(vz0, 0.0)?;
         }
         self.plant.set_real(pv.thrust_cmd, s.vehicle.hover_thrust())?;
-        Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.reference_vehicle())?;
+        Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.reference_parameters())?;
         self.reference.set_int(rv.profile, profile_enum(s.profile))?;
+        self.guided = s.guidance == GuidanceMode::Replan;
+        self.reference.set_int(rv.guidance, guidance_enum(s.guidance))?;
+        let (delay, accel_noise) = s.guidance_sensing();
+        let delay = i32::try_from(delay).map_err(|_| Error::invalid("delay", delay, "must fit in a 32-bit integer"))?;
+        self.reference.set_int(rv.delay, delay)?;
+        for (var, x) in rv
+            .guidance_reals
+            .into_iter()
+            .zip([s.reserve(), s.thrust_limit(), accel_noise])
+        {
+            self.reference.set_real(var, x)?;
+        }
         self.reference.set_real(rv.h_start, s.h_start)?;
         self.reference.set_real(rv.h_end, s.h_end)?;
         self.reference.set_real(rv.t_start, s.t_start)?;
@@ -1343,7 +1385,11 @@ impl Backend for FmuBackend {
         })
     }
 
-    fn step_reference(&mut self, t: f64, h: f64, _input: &GuidanceInputs) -> Result<Reference> {
+    fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference> {
+        if self.guided {
+            let x = [input.z_est, input.vz_est, input.az_meas, input.thrust_cmd];
+            self.reference.set_reals(&self.rv.inputs, &x)?;
+        }
         self.reference.do_step(t, h)?;
         self.read_reference()
     }

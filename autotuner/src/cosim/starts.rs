@@ -4,8 +4,8 @@
 //! describes runs the tuner's loop.
 
 use crate::error::Result;
-use crate::fmu::profile_enum;
-use crate::scenario::{Scenario, SensingMode};
+use crate::fmu::{guidance_enum, profile_enum};
+use crate::scenario::{GuidanceMode, Scenario, SensingMode};
 use landing::control::{DerivativeOn, Feedforward, Gains};
 use landing::Vehicle;
 
@@ -71,7 +71,7 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         ("vz0", Start::Real(0.0)),
         ("thrust_cmd", Start::Real(hover)),
     ]);
-    let mut reference = vehicle(&s.reference_vehicle())?;
+    let mut reference = vehicle(&s.reference_parameters())?;
     reference.extend([
         ("profile", Start::Integer(profile_enum(s.profile))),
         ("h_start", Start::Real(s.h_start)),
@@ -80,7 +80,23 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         // 0 selects the profile's default beta and the optimal t_land.
         ("beta", Start::Real(s.beta.unwrap_or(0.0))),
         ("t_land", Start::Real(s.t_land.unwrap_or(0.0))),
+        ("guidance", Start::Integer(guidance_enum(s.guidance))),
     ]);
+    if s.guidance == GuidanceMode::Replan {
+        let (delay, accel_noise) = s.guidance_sensing();
+        reference.extend([
+            ("thrust_reserve", Start::Real(s.reserve())),
+            ("thrust_max", Start::Real(s.thrust_limit())),
+            ("delay", Start::Integer(int("delay", delay as u64)?)),
+            ("accel_noise", Start::Real(accel_noise)),
+            // What the connected outputs hold at t = 0: the estimate and the accelerometer of
+            // the plant at rest at h_start, the controller's hover thrust.
+            ("z_est", Start::Real(plant0.z)),
+            ("vz_est", Start::Real(plant0.vz)),
+            ("az_meas", Start::Real(plant0.az)),
+            ("thrust_cmd", Start::Real(hover)),
+        ]);
+    }
     let sensing = match s.sensing {
         SensingMode::Ideal => None,
         SensingMode::Realistic => {

@@ -518,6 +518,7 @@ mod tests {
             landing_time: Some(1.5),
             touchdown_speed: None,
             energy: 12.0,
+            descent_energy: Some(3.5),
             effort: 0.1,
             chatter: 0.001,
             saturation_time: 0.0,

@@ -18,7 +18,7 @@
 use crate::bundle::escape;
 use crate::error::{Error, Result};
 use crate::fmu::{FmuPaths, FmuSet, Part};
-use crate::scenario::{Scenario, SensingMode};
+use crate::scenario::{GuidanceMode, Scenario, SensingMode};
 use crate::starts::{starts, Assignment, Start};
 use landing::control::Gains;
 use std::fmt::Write as _;
@@ -47,6 +47,22 @@ const REFERENCE: Component = Component {
         ("vz_ref", "output", "m/s"),
         ("az_ref", "output", "m/s2"),
         ("thrust_ff", "output", "N"),
+    ],
+};
+
+/// The reference with the replanning guidance's inputs.
+const GUIDED_REFERENCE: Component = Component {
+    name: "reference",
+    file: crate::fmu::REFERENCE_FILE,
+    connectors: &[
+        ("z_ref", "output", "m"),
+        ("vz_ref", "output", "m/s"),
+        ("az_ref", "output", "m/s2"),
+        ("thrust_ff", "output", "N"),
+        ("z_est", "input", "m"),
+        ("vz_est", "input", "m/s"),
+        ("az_meas", "input", "m/s2"),
+        ("thrust_cmd", "input", "N"),
     ],
 };
 
@@ -84,6 +100,7 @@ const SENSING: Component = Component {
         ("vz", "input", "m/s"),
         ("az", "input", "m/s2"),
         ("z_sonar", "output", "m"),
+        ("az_imu", "output", "m/s2"),
         ("z_est", "output", "m"),
         ("vz_est", "output", "m/s"),
     ],
@@ -108,6 +125,23 @@ const REALISTIC: [(&str, &str, &str, &str); 5] = [
 
 /// The ideal loop's: the plant's exact state to the controller.
 const IDEAL: [(&str, &str, &str, &str); 2] = [("plant", "z", "controller", "z"), ("plant", "vz", "controller", "vz")];
+
+/// The replanning guidance's inputs in the realistic loop: the estimate, the accelerometer,
+/// the command.
+const GUIDED_REALISTIC: [(&str, &str, &str, &str); 4] = [
+    ("sensing", "z_est", "reference", "z_est"),
+    ("sensing", "vz_est", "reference", "vz_est"),
+    ("sensing", "az_imu", "reference", "az_meas"),
+    ("controller", "thrust_cmd", "reference", "thrust_cmd"),
+];
+
+/// The same in the ideal loop: the plant's exact state.
+const GUIDED_IDEAL: [(&str, &str, &str, &str); 4] = [
+    ("plant", "z", "reference", "z_est"),
+    ("plant", "vz", "reference", "vz_est"),
+    ("plant", "az", "reference", "az_meas"),
+    ("controller", "thrust_cmd", "reference", "thrust_cmd"),
+];
 
 /// The units the connectors use, with their SI base-unit exponents (kg, m, s).
 const UNITS: [(&str, i32, i32, i32); 6] = [
@@ -175,8 +209,10 @@ pub fn system_structure(
     }
     let mut st = starts(s, gains, s.sensor.seed)?;
     st.plant.retain(|(name, _)| plant_has(name));
+    let guided = s.guidance == GuidanceMode::Replan;
+    let reference = if guided { &GUIDED_REFERENCE } else { &REFERENCE };
     let mut parts: Vec<(&Component, &[Assignment])> = vec![
-        (&REFERENCE, &st.reference),
+        (reference, &st.reference),
         (&CONTROLLER, &st.controller),
         (&PLANT, &st.plant),
     ];
@@ -227,11 +263,12 @@ pub fn system_structure(
         out.push_str("      </ssd:Component>\n");
     }
     out.push_str("    </ssd:Elements>\n    <ssd:Connections>\n");
-    let measurement: &[_] = match s.sensing {
-        SensingMode::Realistic => &REALISTIC,
-        SensingMode::Ideal => &IDEAL,
+    let (measurement, guidance): (&[_], &[_]) = match s.sensing {
+        SensingMode::Realistic => (&REALISTIC, &GUIDED_REALISTIC),
+        SensingMode::Ideal => (&IDEAL, &GUIDED_IDEAL),
     };
-    for (a, ac, b, bc) in COMMON.iter().chain(measurement) {
+    let guidance = if guided { guidance } else { &[] };
+    for (a, ac, b, bc) in COMMON.iter().chain(measurement).chain(guidance) {
         let _ = writeln!(
             out,
             "      <ssd:Connection startElement=\"{a}\" startConnector=\"{ac}\" endElement=\"{b}\" endConnector=\"{bc}\"/>"
@@ -277,7 +314,7 @@ pub fn packable(fmus: &FmuPaths) -> Result<FmuSet> {
 pub fn archive(s: &Scenario, gains: &Gains, fmus: &FmuPaths) -> Result<Vec<u8>> {
     let set = packable(fmus)?;
     set.check_scenario(s)?;
-    let duration = s.build_profile()?.duration();
+    let duration = s.duration()?;
     let ssd = system_structure(s, gains, duration, |name| set.declares(Part::Plant, name))?;
     let mut files: Vec<(String, Vec<u8>)> = vec![("SystemStructure.ssd".into(), ssd.into_bytes())];
     let mut components = vec![

@@ -360,6 +360,7 @@ mod tests {
             landing_time: None,
             touchdown_speed: None,
             energy: 0.0,
+            descent_energy: None,
             effort: 0.25,
             chatter: 0.0,
             saturation_time: 0.0,

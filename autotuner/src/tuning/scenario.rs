@@ -15,7 +15,7 @@
 
 use crate::error::{check_range, Error, Result};
 use landing::control::{ControllerOptions, Gains, Pid};
-use landing::guidance::GuidanceConfig;
+use landing::guidance::{Guidance, GuidanceConfig};
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -311,6 +311,27 @@ impl Scenario {
         self.plant.unwrap_or(self.vehicle)
     }
 
+    /// What the guidance knows of the measurements: their delay [periods] and the
+    /// accelerometer's noise per sample [m/s^2] (at least [`EXACT_ACCEL_NOISE`]).
+    pub fn guidance_sensing(&self) -> (usize, f64) {
+        match self.sensing {
+            SensingMode::Realistic if self.sensor.noise => {
+                (self.sensor.delay, self.sensor.accel_noise.max(EXACT_ACCEL_NOISE))
+            }
+            SensingMode::Realistic => (self.sensor.delay, EXACT_ACCEL_NOISE),
+            SensingMode::Ideal => (self.measurement_delay, EXACT_ACCEL_NOISE),
+        }
+    }
+
+    /// The vehicle parameters the reference gets: the guidance's prior (the nominal vehicle)
+    /// or, open loop, the vehicle the profile is planned for ([`Scenario::reference_vehicle`]).
+    pub fn reference_parameters(&self) -> Vehicle {
+        match self.guidance {
+            GuidanceMode::Replan => self.vehicle,
+            GuidanceMode::OpenLoop => self.reference_vehicle(),
+        }
+    }
+
     /// The thrust reserve the guidance plans with (given, or the profile's default).
     pub fn reserve(&self) -> f64 {
         self.thrust_reserve
@@ -322,13 +343,7 @@ impl Scenario {
     /// delay and accelerometer noise (realistic loop), or the measurement delay and
     /// [`EXACT_ACCEL_NOISE`] (ideal loop).
     pub fn guidance_config(&self) -> Result<GuidanceConfig> {
-        let (delay, accel_noise) = match self.sensing {
-            SensingMode::Realistic if self.sensor.noise => {
-                (self.sensor.delay, self.sensor.accel_noise.max(EXACT_ACCEL_NOISE))
-            }
-            SensingMode::Realistic => (self.sensor.delay, EXACT_ACCEL_NOISE),
-            SensingMode::Ideal => (self.measurement_delay, EXACT_ACCEL_NOISE),
-        };
+        let (delay, accel_noise) = self.guidance_sensing();
         let mut c = GuidanceConfig::new(
             self.profile,
             self.descent()?,
@@ -482,6 +497,15 @@ impl Scenario {
                 ..ProfileOptions::default()
             },
         )?)
+    }
+
+    /// How long the landing is planned to take [s]: the open-loop profile's duration, or the
+    /// guidance's plan for the nominal vehicle ([`Guidance::planned_duration`]).
+    pub fn duration(&self) -> Result<f64> {
+        Ok(match self.guidance {
+            GuidanceMode::OpenLoop => self.build_profile()?.duration(),
+            GuidanceMode::Replan => Guidance::new(self.guidance_config()?)?.planned_duration(),
+        })
     }
 
     /// The run's length [s] for a profile lasting `duration` [s].

@@ -40,6 +40,7 @@ mod capability;
 pub mod ceiling;
 pub mod hover;
 pub mod plan;
+mod state;
 
 pub use capability::Capability;
 pub use ceiling::{CeilingConfig, ThrustCeiling};

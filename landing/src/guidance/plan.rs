@@ -626,3 +626,125 @@ pub fn shape_for(
         },
     })
 }
+
+/// The number of parameters [`Plan::to_numbers`] writes after its tag.
+pub const PLAN_NUMBERS: usize = 11;
+
+impl Plan {
+    /// The plan as a tag (1..=6) and its parameters (unused ones 0), for an FMU state.
+    pub fn to_numbers(&self) -> (u8, [f64; PLAN_NUMBERS]) {
+        let mut x = [0.0; PLAN_NUMBERS];
+        let tag = match self {
+            Plan::BangBang(p) => {
+                x[..6].copy_from_slice(&[p.z0, p.v0, p.a1, p.a2, p.t_s, p.t_f]);
+                1
+            }
+            Plan::Braking(p) => {
+                x[..3].copy_from_slice(&[p.z0, p.v0, p.a]);
+                2
+            }
+            Plan::FalseZero(p) => {
+                x[..4].copy_from_slice(&[p.psi, p.h_e, p.r, p.phi]);
+                3
+            }
+            Plan::Bvp(p) => {
+                x[..6].copy_from_slice(&[p.k, p.t, p.c[0], p.c[1], p.c[2], p.c[3]]);
+                4
+            }
+            Plan::Oscillation(p) => {
+                x[..5].copy_from_slice(&[p.psi, p.gamma, p.a, p.b, p.t_f]);
+                5
+            }
+            Plan::Energy(p) => {
+                x = p.to_numbers();
+                6
+            }
+        };
+        (tag, x)
+    }
+
+    /// The plan [`Plan::to_numbers`] wrote (the energy-optimal one on `nominal`'s rotors);
+    /// None when the numbers are not a plan.
+    pub fn from_numbers(nominal: &Vehicle, tag: u8, x: &[f64; PLAN_NUMBERS]) -> Option<Self> {
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let plan = match tag {
+            1 => {
+                let [z0, v0, a1, a2, t_s, t_f] = [x[0], x[1], x[2], x[3], x[4], x[5]];
+                (a1 > 0.0 && a2 > 0.0 && t_s >= 0.0 && t_f >= t_s).then_some(Plan::BangBang(BangBang {
+                    z0,
+                    v0,
+                    a1,
+                    a2,
+                    t_s,
+                    t_f,
+                }))
+            }
+            2 => {
+                let [z0, v0, a] = [x[0], x[1], x[2]];
+                (z0 >= 0.0 && v0 < 0.0 && a > 0.0).then_some(Plan::Braking(Braking { z0, v0, a }))
+            }
+            3 => {
+                let [psi, h_e, r, phi] = [x[0], x[1], x[2], x[3]];
+                (psi > 0.0 && r >= 0.0 && phi > -0.75 * PI && phi < FRAC_PI_2)
+                    .then_some(Plan::FalseZero(FalseZeroPlan { psi, h_e, r, phi }))
+            }
+            4 => {
+                let [k, t] = [x[0], x[1]];
+                (k > 0.0 && t > 0.0).then_some(Plan::Bvp(Bvp {
+                    k,
+                    t,
+                    c: [x[2], x[3], x[4], x[5]],
+                }))
+            }
+            5 => {
+                let [psi, gamma, a, b, t_f] = [x[0], x[1], x[2], x[3], x[4]];
+                (psi > 0.0 && gamma > 0.0 && t_f > 0.0).then_some(Plan::Oscillation(Oscillation {
+                    psi,
+                    gamma,
+                    a,
+                    b,
+                    t_f,
+                }))
+            }
+            6 => EnergyOptimal::from_numbers(nominal, x)
+                .ok()
+                .map(|p| Plan::Energy(Box::new(p))),
+            _ => None,
+        }?;
+        // A plan whose kinematics are not finite is no plan.
+        let d = plan.duration();
+        let k = plan.at(0.5 * d);
+        (d.is_finite() && d >= 0.0 && k.z.is_finite() && k.vz.is_finite() && k.az.is_finite()).then_some(plan)
+    }
+}
+
+impl Shape {
+    /// The shape as a tag (1..=5) and two parameters (the energy-optimal end time: NaN when
+    /// free), for an FMU state.
+    pub fn to_numbers(&self) -> (u8, [f64; 2]) {
+        match *self {
+            Shape::MinimumTime => (1, [0.0, 0.0]),
+            Shape::MinimumEnergy { psi } => (2, [psi, 0.0]),
+            Shape::VelocityPenalized { k, t_end } => (3, [k, t_end]),
+            Shape::Eq58 { psi, gamma } => (4, [psi, gamma]),
+            Shape::EnergyOptimal { v_touchdown, t_end } => (5, [v_touchdown, t_end.unwrap_or(f64::NAN)]),
+        }
+    }
+
+    /// The shape [`Shape::to_numbers`] wrote; None when the numbers are not one.
+    pub fn from_numbers(tag: u8, [a, b]: [f64; 2]) -> Option<Self> {
+        match tag {
+            1 => Some(Shape::MinimumTime),
+            2 => (a.is_finite() && a > 0.0).then_some(Shape::MinimumEnergy { psi: a }),
+            3 => (a.is_finite() && a > 0.0 && b.is_finite()).then_some(Shape::VelocityPenalized { k: a, t_end: b }),
+            4 => (a.is_finite() && a > 0.0 && b.is_finite() && b > 0.0).then_some(Shape::Eq58 { psi: a, gamma: b }),
+            5 => (a.is_finite() && a >= 0.0 && (b.is_nan() || b.is_finite())).then_some(Shape::EnergyOptimal {
+                v_touchdown: a,
+                t_end: (!b.is_nan()).then_some(b),
+            }),
+            _ => None,
+        }
+    }
+}

@@ -310,3 +310,58 @@ impl EnergyOptimal {
         self.arc.start.v
     }
 }
+
+impl EnergyOptimal {
+    /// The numbers that make this plan (for an FMU state): the vehicle's mass [kg] and
+    /// omega_max [rad/s] (the rest is the `nominal` vehicle given back to
+    /// [`EnergyOptimal::from_numbers`]), the descent (h_start, h_end, t_start), the start
+    /// velocity, the rotor law (w0, w1), the landing time, the touchdown speed and 1 for a
+    /// free landing time.
+    pub fn to_numbers(&self) -> [f64; 11] {
+        let d = &self.descent;
+        [
+            self.vehicle.mass,
+            self.vehicle.omega_max,
+            d.h_start,
+            d.h_end,
+            d.t_start,
+            self.arc.start.v,
+            self.arc.w0,
+            self.arc.w1,
+            self.t_f,
+            self.v_touchdown,
+            f64::from(u8::from(self.free_time)),
+        ]
+    }
+
+    /// The plan [`EnergyOptimal::to_numbers`] wrote, on `nominal`'s rotors; refused when the
+    /// numbers are not a plan (non-finite, out of range).
+    pub fn from_numbers(nominal: &Vehicle, x: &[f64; 11]) -> Result<Self> {
+        let vehicle = Vehicle {
+            mass: x[0],
+            omega_max: x[1],
+            ..*nominal
+        }
+        .validated()?;
+        let descent = Descent::new(x[2], x[3], x[4])?;
+        let [v0, w0, w1, t_f, v_td, free] = [x[5], x[6], x[7], x[8], x[9], x[10]];
+        let ok = [v0, w0, w1, t_f, v_td].iter().all(|v| v.is_finite())
+            && w1 > 0.0
+            && t_f > 0.0
+            && t_f <= super::super::MAX_DURATION
+            && v_td >= 0.0
+            && (free == 0.0 || free == 1.0);
+        if !ok {
+            return Err(Error::Infeasible(format!("not an energy-optimal plan: {x:?}")));
+        }
+        let model = Model::of(&vehicle);
+        Ok(EnergyOptimal {
+            vehicle,
+            descent,
+            v_touchdown: v_td,
+            free_time: free == 1.0,
+            arc: Arc::from_velocity(model, w0, w1, v0),
+            t_f,
+        })
+    }
+}
