@@ -112,18 +112,31 @@ class Loop:
         self.omega_max = float(starts["omega_max"])
 
     def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
-            tail=2.0, dt=0.005, controller="fmu", record=True):
+            tail=2.0, dt=0.005, controller="fmu", record=True, reserve=None):
         """One run; returns (rows as `autotuner simulate` writes them, metrics). With
         `record=False` it reads per period only what the loop needs (plant z, vz, az; the
-        estimate z_est, vz_est), as the tuner's own loop does, and returns no rows."""
+        estimate z_est, vz_est and the accelerometer), as the tuner's own loop does, and
+        returns no rows. `reserve=None` flies the open-loop reference (planned for the loop's
+        share of T_max); a reserve in (0, 1] the replanning guidance, fed the estimate, the
+        accelerometer and the command held over each step."""
         m, g = 0.068, 9.81
         hover = m * g
         margin = MARGIN if realistic else 1.0
+        guided = reserve is not None
         self.plant.setup(z0=h_start, vz0=0.0, thrust_cmd=hover)
-        self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
-                             omega_max=self.omega_max * math.sqrt(margin))
-        duration = self.reference.getter("duration")()[0]
         t_max = margin * self.plant.getter("T_max")()[0]
+        z, vz, az = self.plant.getter("z", "vz", "az")()
+        if guided:
+            # The nominal vehicle is the guidance's prior; thrust_max what the loop may command.
+            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
+                                 guidance=2, thrust_reserve=reserve, thrust_max=t_max, delay=1 if realistic else 0,
+                                 accel_noise=0.273 if realistic else 0.01, z_est=z, vz_est=vz, az_meas=az,
+                                 thrust_cmd=hover)
+            put_r = self.reference.setter("z_est", "vz_est", "az_meas", "thrust_cmd")
+        else:
+            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
+                                 omega_max=self.omega_max * math.sqrt(margin))
+        duration = self.reference.getter("duration")()[0]
         if record:
             read_p = self.plant.getter("z", "vz", "az", "thrust", "energy")
         else:
@@ -137,12 +150,12 @@ class Loop:
             put_s(z, vz, az)
             self.sensing.setup(sample_time=dt, seed=seed)
             if record:
-                read_s = self.sensing.getter("z_sonar", "z_est", "vz_est")
+                read_s = self.sensing.getter("z_sonar", "z_est", "vz_est", "az_imu")
             else:
-                get_s = self.sensing.getter("z_est", "vz_est")
+                get_s = self.sensing.getter("z_est", "vz_est", "az_imu")
                 read_s = lambda: (math.nan, *get_s())  # noqa: E731
             step_s = self.sensing.fmu.doStep
-            sonar, z_seen, vz_seen = read_s()
+            sonar, z_seen, vz_seen, az_seen = read_s()
         if controller == "fmu":
             self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic else 1, thrust_max=t_max,
                                   sample_time=dt)
@@ -170,7 +183,8 @@ class Loop:
 
         for _ in range(steps):
             if not realistic:
-                sonar, z_seen, vz_seen = math.nan, z, vz
+                sonar, z_seen, vz_seen, az_seen = math.nan, z, vz, az
+            u_held = u
             chatter += (feedback - previous) * (feedback - previous)
             previous = feedback
             score(t, z_ref, z)
@@ -183,7 +197,7 @@ class Loop:
             if realistic:
                 put_s(*held)
                 step_s(t, dt)
-                sonar_next, z_next, vz_next = read_s()
+                sonar_next, z_next, vz_next, az_next = read_s()
             ff = thrust_ff if realistic else hover
             if controller == "fmu":
                 put_c(z_ref, vz_ref, thrust_ff, z_seen, vz_seen)
@@ -198,8 +212,10 @@ class Loop:
                     integral = candidate
                 u = min(max(base + ki * integral, 0.0), t_max)
             feedback = u - ff
+            if guided:
+                put_r(z_seen, vz_seen, az_seen, u_held)
             if realistic:
-                sonar, z_seen, vz_seen = sonar_next, z_next, vz_next
+                sonar, z_seen, vz_seen, az_seen = sonar_next, z_next, vz_next, az_next
             step_r(t, dt)
             z_ref, vz_ref, thrust_ff = read_r()
             t += dt

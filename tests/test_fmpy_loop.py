@@ -26,21 +26,23 @@ def cli_trace(version, profile, kp, kd, tmp_path, *extra):
         return [tuple(float(x) for x in r) for r in list(csv.reader(f))[1:]]
 
 
+@pytest.mark.parametrize("reserve", [None, 0.7], ids=["open-loop", "replan"])
 @pytest.mark.parametrize("controller", ["fmu", "python"])
 @pytest.mark.parametrize("realistic", [True, False], ids=["realistic", "ideal"])
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("profile", sorted(PAPER_GAINS))
-def test_fmpy_loop_matches_autotuner_bit_for_bit(version, profile, realistic, controller, tmp_path):
+def test_fmpy_loop_matches_autotuner_bit_for_bit(version, profile, realistic, controller, reserve, tmp_path):
     kp, kd = PAPER_GAINS[profile]
     loop = Loop(fmu_root() / version)
     try:
-        first, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller)
+        first, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller, reserve=reserve)
         # reused after reset, as the tuner does
-        again, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller)
+        again, _ = loop.run(profile, kp, kd, realistic=realistic, controller=controller, reserve=reserve)
     finally:
         loop.close()
     assert [tuple(map(bits, r)) for r in first] == [tuple(map(bits, r)) for r in again]
-    rows = cli_trace(version, profile, kp, kd, tmp_path, *([] if realistic else ["--sensing", "ideal"]))
+    guidance = ["--guidance", "open-loop"] if reserve is None else ["--thrust-reserve", repr(reserve)]
+    rows = cli_trace(version, profile, kp, kd, tmp_path, *guidance, *([] if realistic else ["--sensing", "ideal"]))
     assert len(rows) == len(first)
     for i, (ra, rb) in enumerate(zip(rows, first)):
         assert tuple(map(bits, ra)) == tuple(map(bits, rb)), f"row {i}: autotuner {ra} fmpy {rb}"
@@ -60,9 +62,12 @@ def tuned_gains(profile):
 def test_fmpy_reproduces_the_tuners_cost_for_the_tuned_gains(profile):
     row = tuned_gains(profile)
     g = row["gains"]
+    sc = row["scenario"]
+    assert sc["guidance"] == "replan", "the tuner flies the replanning guidance by default"
     loop = Loop(fmu_root() / "2.0")
     try:
-        cost = loop.evaluate(profile, g["kp"], g["kd"], ki=g["ki"], seeds=tuple(row["scenario"]["noise_seeds"]))
+        cost = loop.evaluate(profile, g["kp"], g["kd"], ki=g["ki"], seeds=tuple(sc["noise_seeds"]),
+                             reserve=sc["thrust_reserve"])
     finally:
         loop.close()
     want = row["evaluation"]["cost"]

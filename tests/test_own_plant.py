@@ -151,7 +151,8 @@ def columns(text: str) -> dict[str, list[float]]:
 
 
 def test_pythonfmu_plant_flies_the_open_loop_like_ours_up_to_its_euler_shift(cli, plants):
-    args = ("--sensing", "ideal", "--kp", "0", "--kd", "0", "--ki", "0", "--feedforward", "reference")
+    args = ("--sensing", "ideal", "--kp", "0", "--kd", "0", "--ki", "0", "--feedforward", "reference",
+            "--guidance", "open-loop")
     ours = columns(simulate(cli, None, "2.0", *args))
     text = simulate(cli, plants["plant"], "2.0", *args)
     py = columns(text)
@@ -195,14 +196,18 @@ def test_pythonfmu_plant_tunes_like_ours(cli, plants):
     assert py["evaluation"]["metrics"]["energy"] is None, "no energy output: NaN, null in JSON"
     assert ours["evaluation"]["metrics"]["energy"] > 1
 
-    # The tuned gains in the realistic loop on both plants, the same noise: the trace difference
-    # is the open loop's Euler shift, neither amplified nor cancelled by the feedback.
+    # The tuned gains in the realistic loop on both plants, the same noise: with the open-loop
+    # reference the trace difference is the Euler shift, neither amplified nor cancelled by the
+    # feedback; the replanning guidance replans from the shifted state, which amplifies it a
+    # little (about 1.5x), but within 2x.
     gains = ("--kp", py["gains"]["kp"], "--kd", py["gains"]["kd"])
-    a, b = columns(simulate(cli, plants["plant"], "2.0", *gains)), columns(simulate(cli, None, "2.0", *gains))
-    dz = max(abs(x - y) for x, y in zip(a["z_m"], b["z_m"]))
-    bound = SHIFT * max(abs(v) for v in b["vz_m_s"])
-    print(f"closed loop: max |dz| = {dz * 1e3:.3f} mm, (dt/2) max|vz| = {bound * 1e3:.3f} mm")
-    assert 0.5 * bound <= dz <= 1.2 * bound, (dz, bound)
+    for guidance, factor in (("open-loop", 1.2), ("replan", 2.0)):
+        a = columns(simulate(cli, plants["plant"], "2.0", *gains, "--guidance", guidance))
+        b = columns(simulate(cli, None, "2.0", *gains, "--guidance", guidance))
+        dz = max(abs(x - y) for x, y in zip(a["z_m"], b["z_m"]))
+        bound = SHIFT * max(abs(v) for v in b["vz_m_s"])
+        print(f"closed loop, {guidance}: max |dz| = {dz * 1e3:.3f} mm, (dt/2) max|vz| = {bound * 1e3:.3f} mm")
+        assert 0.5 * bound <= dz <= factor * bound, (guidance, dz, bound)
 
 
 def test_plant_without_a_required_variable_is_refused(cli, plants):

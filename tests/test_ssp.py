@@ -124,7 +124,12 @@ def test_tune_writes_one_complete_package_per_profile(tuned):
                                                    ("QuadrotorPlant", "LandingReference", "AltitudeSensing",
                                                     "AltitudeController")}
         ssd = read_ssd(str(out / f"{profile}.ssp"))  # validates against the SSP 1.0 schema
-        assert len(ssd.system.connections) == 9
+        # The loop's nine, and the replanning guidance's four inputs.
+        links = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+        assert len(links) == 13
+        assert {("sensing", "z_est", "reference", "z_est"), ("sensing", "vz_est", "reference", "vz_est"),
+                ("sensing", "az_imu", "reference", "az_meas"),
+                ("controller", "thrust_cmd", "reference", "thrust_cmd")} <= links
         sets = {c.name: {p.name: p.value for b in c.parameterBindings for s in b.parameterValues for p in s.parameters}
                 for c in ssd.system.elements}
         g = rows[profile]["gains"]
