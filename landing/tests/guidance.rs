@@ -506,7 +506,7 @@ fn a_restored_guidance_continues_bit_for_bit() {
         let mut p = Plant::new(plant, H_START, 0.0).expect("plant");
         let mut u = nominal().hover_thrust();
         let mut t = 0.0;
-        let mut fly = |g: &mut Guidance, p: &mut Plant, u: &mut f64, t: &mut f64| {
+        let fly = |g: &mut Guidance, p: &mut Plant, u: &mut f64, t: &mut f64| {
             let seen = p.output();
             let out = g
                 .step(

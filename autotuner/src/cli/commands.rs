@@ -433,10 +433,21 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
         let grid = a.heatmap_grid;
         let mut extra = Vec::new();
+        // The price of robustness: the tuned gains over the validation runs at each reserve.
+        let validation_set = robust.map_or_else(ScenarioSet::default_for_tuning, |(set, _)| set);
+        let mut curves = Vec::new();
         for (i, r) in table.profiles.iter().enumerate() {
             let s = scenario(r.profile, &a.scenario)?;
             let bytes = ssp::archive(&s, &r.gains, fmus).map_err(|e| fmus_failure(fmu_dir, plant_fmu, e))?;
             extra.push((format!("{}.ssp", r.profile), bytes));
+            let runs = validation_set.validation_runs(&s).map_err(fail)?;
+            let curve = robust::reserve_tradeoff(&s, &runs, &r.gains, &backend, &robust::RESERVES).map_err(fail)?;
+            let figure = plot::ReservePlot {
+                curve: &curve,
+                default_reserve: s.reserve(),
+            };
+            extra.extend(plot::png_and_svg(&figure, &format!("{}_reserve", r.profile)).map_err(fail)?);
+            curves.push(curve);
             let ev = tuned_with(tune::profile_scenario(&base, r.profile)).map_err(fail)?;
             let label = format!("[{}/{n_kinds}] {} (cost map)", i + 1, r.profile);
             let total = (grid * grid) as u64;
@@ -444,6 +455,17 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
                 plot::profile_plots(&ev, r, &opts, grid, tick)
             });
             extra.extend(plots.map_err(fail)?);
+        }
+        extra.push(("reserve_tradeoff.json".into(), json(&curves)?.into_bytes()));
+        if let Some(v) = &table.validation {
+            let doc = serde_json::json!({
+                "held_out_runs_per_profile": v.held_out_runs,
+                "set": v.set,
+                "aggregate": v.aggregate,
+                "profiles": v.comparisons,
+                "reserve_tradeoff": curves,
+            });
+            extra.push(("validation.json".into(), json(&doc)?.into_bytes()));
         }
         let written = export::write_all(dir, &table, extra).map_err(fail)?;
         for w in &written.warnings {

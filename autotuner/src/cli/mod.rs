@@ -154,7 +154,9 @@ pub struct ScenarioArgs {
     #[arg(long, value_enum, default_value_t = GuidanceArg::Replan)]
     pub guidance: GuidanceArg,
     /// Share of the estimated thrust the replanning guidance plans with, in (0, 1] (the rest
-    /// is the feedback's; default: the profile's, README "Landing guidance").
+    /// is the feedback's; default: the profile's, README "Landing guidance"). With --guidance
+    /// open-loop it plans the open-loop profile for that share of the usable thrust (default:
+    /// all of it, the paper's reference).
     #[arg(long)]
     pub thrust_reserve: Option<f64>,
     /// Weight of the feedback effort (thrust_cmd - feedforward)^2 in the cost [1/(N^2 s)].

@@ -7,6 +7,8 @@
 //!   log colour scale with a colour bar; runs that fail or hit the ground get colours of their
 //!   own; the tuned optimum, Table 2's gains and the Simulink defaults are marked.
 //! - [`ParetoPlot`]: the least landing energy over the landing time, every profile placed.
+//! - [`ReservePlot`]: the price of robustness: the descent energy against the worst undershoot
+//!   of the validation runs, one point per thrust reserve of the guidance.
 //!
 //! [`profile_plots`] makes the files `tune --out` writes for a profile. Text in the PNGs is
 //! drawn with an embedded DejaVu Sans subset (`typeset.rs`, `assets/`), so an installed
@@ -434,6 +436,94 @@ impl Figure for ParetoPlot<'_> {
             .label("a profile of Table 1 (its duration and energy)")
             .legend(|(x, y)| Circle::new((x + 13, y), 5, LIMIT_COLOUR.filled()));
         legend(&mut chart, SeriesLabelPosition::LowerRight, 15)
+    }
+}
+
+/// The price of robustness for one profile: energy against worst undershoot over the thrust
+/// reserve ([`crate::robust::reserve_tradeoff`]).
+#[derive(Debug, Clone, Copy)]
+pub struct ReservePlot<'a> {
+    /// The curve.
+    pub curve: &'a crate::robust::ReserveCurve,
+    /// The reserve the guidance flies by default (marked).
+    pub default_reserve: f64,
+}
+
+impl Figure for ReservePlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (900, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        root.fill(&WHITE)?;
+        let c = self.curve;
+        let title = format!(
+            "{}: the price of robustness ({} validation runs, Kp {}, Kd {})",
+            c.profile,
+            c.points.first().map_or(0, |p| p.landing.draws),
+            short(c.gains.kp),
+            short(c.gains.kd)
+        );
+        let root = root.titled(&title, (FAMILY, 20))?;
+        // Runs that crashed have no landing energy; a reserve where all crashed has no point.
+        let points: Vec<(f64, f64, &crate::robust::ReservePoint)> = c
+            .points
+            .iter()
+            .filter_map(|p| {
+                p.landing
+                    .mean_energy_j
+                    .map(|e| (1e3 * p.landing.worst_undershoot_m, e, p))
+            })
+            .collect();
+        let tol = 1e3 * c.undershoot_tolerance_m;
+        let x = padded_range(points.iter().map(|q| q.0).chain([0.0, tol]));
+        let line = Line::new(
+            "mean descent energy of the runs that landed",
+            RUN_COLOURS[0],
+            false,
+            points.iter().map(|q| (q.0, q.1)).collect(),
+        );
+        let y = y_range(std::slice::from_ref(&line));
+        let mut chart = line_chart(
+            &root,
+            ("worst undershoot below h_end [mm]", x),
+            ("energy [J]", y),
+            std::slice::from_ref(&line),
+        )?;
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(tol, y.0), (tol, y.1)],
+                9,
+                6,
+                LIMIT_COLOUR.stroke_width(2),
+            ))?
+            .label(format!("crash: more than {} mm below h_end", short(tol)))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 26, y)], LIMIT_COLOUR.stroke_width(2)));
+        let default = self.default_reserve;
+        chart.draw_series(points.iter().map(|&(ux, ey, p)| {
+            let l = &p.landing;
+            let fill = if l.crashes > 0 { CRASHED_COLOUR } else { RUN_COLOURS[0] };
+            let label = if l.crashes > 0 {
+                format!("{} ({} crashed)", short(p.thrust_reserve), l.crashes)
+            } else {
+                short(p.thrust_reserve)
+            };
+            let size = if (p.thrust_reserve - default).abs() < 1e-9 {
+                8
+            } else {
+                5
+            };
+            let style = TextStyle::from((FAMILY, 13).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+            EmptyElement::at((ux, ey)) + Circle::new((0, 0), size, fill.filled()) + Text::new(label, (9, 0), style)
+        }))?;
+        chart
+            .draw_series(std::iter::once(Circle::new((x.0, y.0), 0, WHITE.filled())))?
+            .label(format!(
+                "thrust reserve at each point (large: the default, {}; grey: some runs crashed)",
+                short(default)
+            ))
+            .legend(|(x, y)| Circle::new((x + 13, y), 8, RUN_COLOURS[0].filled()));
+        legend(&mut chart, SeriesLabelPosition::UpperRight, 14)
     }
 }
 

@@ -365,9 +365,17 @@ impl Scenario {
 
     /// The vehicle the reference is planned for: the plant's, with omega_max lowered so that
     /// its T_max is `thrust_margin` x the plant's (what the altitude loop can deliver).
+    ///
+    /// A `thrust_reserve` given with the open-loop reference plans it for that share of the
+    /// usable thrust too (to compare it with the guidance at the same reserve); by default the
+    /// open-loop profile uses the whole usable thrust, the paper's reference.
     pub fn reference_vehicle(&self) -> Vehicle {
+        let share = match (self.guidance, self.thrust_reserve) {
+            (GuidanceMode::OpenLoop, Some(r)) => self.thrust_margin * r,
+            _ => self.thrust_margin,
+        };
         Vehicle {
-            omega_max: self.vehicle.omega_max * self.thrust_margin.sqrt(),
+            omega_max: self.vehicle.omega_max * share.sqrt(),
             ..self.vehicle
         }
     }

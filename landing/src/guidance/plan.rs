@@ -148,27 +148,22 @@ impl FalseZeroPlan {
             }
             hi *= 2.0;
         }
-        if !(miss(lo) < 0.0 && miss(hi) > 0.0) {
+        let (f_lo, f_hi) = (miss(lo), miss(hi));
+        if !(f_lo < 0.0 && f_hi > 0.0) {
             return None;
         }
-        let mut lo = lo;
-        loop {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if miss(mid) < 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let (r, phi) = shape(hi);
-        (phi > -0.75 * PI && phi < FRAC_PI_2).then_some(FalseZeroPlan { psi, h_e: hi, r, phi })
+        let h_e = illinois(miss, (lo, f_lo), (hi, f_hi));
+        let (r, phi) = shape(h_e);
+        (phi > -0.75 * PI && phi < FRAC_PI_2).then_some(FalseZeroPlan { psi, h_e, r, phi })
     }
 
     fn duration(&self) -> f64 {
         (0.75 * PI + self.phi) / self.psi
+    }
+
+    /// The false zero h_e [m] above h_end.
+    pub fn false_zero(&self) -> f64 {
+        self.h_e
     }
 
     /// The largest acceleration over the plan [m/s^2]: az = 2 psi^2 R e^(-psi s) sin(psi s -
@@ -195,6 +190,47 @@ impl FalseZeroPlan {
             vz: -p * e * (cos + sin),
             az: 2.0 * p * p * e * sin,
         }
+    }
+}
+
+/// The root of `f` in [a, b] with f(a) < 0 < f(b): regula falsi with the Illinois
+/// modification (the retained end's value halved), which converges superlinearly, stopped
+/// when the bracket cannot shrink or after 100 steps (then the bracket is bisected).
+fn illinois(f: impl Fn(f64) -> f64, (mut a, mut fa): (f64, f64), (mut b, mut fb): (f64, f64)) -> f64 {
+    let mut side = 0;
+    for _ in 0..100 {
+        let mut c = b - fb * (b - a) / (fb - fa);
+        if !(c > a && c < b) {
+            c = 0.5 * (a + b);
+        }
+        if c <= a || c >= b {
+            break;
+        }
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if fc < 0.0 {
+            (a, fa) = (c, fc);
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            (b, fb) = (c, fc);
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+        if b - a <= 4.0 * f64::EPSILON * b.abs().max(a.abs()) {
+            break;
+        }
+    }
+    if fb.abs() < fa.abs() {
+        b
+    } else {
+        a
     }
 }
 

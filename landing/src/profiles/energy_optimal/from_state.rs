@@ -33,6 +33,10 @@ const TOLERANCE: f64 = 1e-9;
 /// The most Newton iterations one solve may take.
 const MAX_ITERATIONS: usize = 40;
 
+/// How far the bisections of a cold start's guess go (a share of their brackets): Newton's
+/// method polishes the rest.
+const GUESS_PRECISION: f64 = 1e-6;
+
 /// The unknowns of one solve: the rotor law (w0 [rad/s], w1 [rad/s^2]) and the landing time
 /// t_f [s] after the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,31 +157,38 @@ impl Problem {
 
     /// A start for Newton's method without a previous plan: the from-rest optimum of the height
     /// from which a fall at omega_min reaches (h, v0), shifted to where its velocity is v0.
+    /// Only a start: its bisections stop at [`GUESS_PRECISION`] (the free landing time; a
+    /// given one is solved to machine precision by [`EnergyOptimal::new`]).
     fn cold_guess(&self, vehicle: &Vehicle) -> Result<Unknowns> {
         let m = &self.model;
         let a1 = m.g - m.alpha * m.w_min * m.w_min;
         let h_rest = self.h + self.v0 * self.v0 / (2.0 * a1);
-        let descent = Descent::new(h_rest, 0.0, 0.0)?;
-        let t_land = self.t_land.map(|t| t + self.v0.max(0.0) / a1);
-        let rest = EnergyOptimal::new(vehicle, descent, t_land, Some(self.v_td))?;
-        let (w0, w1) = rest.rotor_law();
-        let at = |s: f64| rest.arc.at(s).v;
+        let (arc, t_f) = match self.t_land {
+            None => EnergyOptimal::free_time_to(*m, h_rest, self.v_td, GUESS_PRECISION)?,
+            Some(t) => {
+                let descent = Descent::new(h_rest, 0.0, 0.0)?;
+                let rest = EnergyOptimal::new(vehicle, descent, Some(t + self.v0.max(0.0) / a1), Some(self.v_td))?;
+                (rest.arc, rest.t_f)
+            }
+        };
+        let (w0, w1) = (arc.w0, arc.w1);
+        let at = |s: f64| arc.at(s).v;
         // Going up: the fall at omega_min reaches rest v0 / a1 from now. Going down: the time on
         // the from-rest arc at which it first falls at v0 (before its speed peaks).
         let shift = if self.v0 >= 0.0 {
             -self.v0 / a1
         } else {
-            let t_peak = ((m.w_hover() - w0) / w1).clamp(0.0, rest.t_f);
+            let t_peak = ((m.w_hover() - w0) / w1).clamp(0.0, t_f);
             if at(t_peak) >= self.v0 {
                 t_peak
             } else {
-                super::bisect(|s| self.v0 - at(s), 0.0, t_peak)
+                super::bisect_to(|s| self.v0 - at(s), 0.0, t_peak, GUESS_PRECISION)
             }
         };
         Ok(Unknowns {
             w0: w0 + w1 * shift,
             w1,
-            t_f: (rest.t_f - shift).max(1e-3),
+            t_f: (t_f - shift).max(1e-3),
         })
     }
 }

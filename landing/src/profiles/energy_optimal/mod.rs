@@ -188,8 +188,13 @@ impl Arc {
 
 /// With `f(lo) < 0 <= f(hi)` for an increasing `f`: the crossing, bisected until the interval
 /// is 2^-52 of its initial width (or cannot shrink).
-fn bisect(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
-    let tol = (hi - lo) * f64::EPSILON;
+fn bisect(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+    bisect_to(f, lo, hi, f64::EPSILON)
+}
+
+/// [`bisect`] until the interval is `rel` of its initial width.
+fn bisect_to(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, rel: f64) -> f64 {
+    let tol = (hi - lo) * rel;
     loop {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi || hi - lo <= tol {
@@ -316,18 +321,24 @@ impl EnergyOptimal {
 
     /// Free time: w0 = w0*, and the w1 at which the vehicle reaches h_end at -v_td.
     fn free_time(model: Model, h: f64, v_td: f64) -> Result<(Arc, f64)> {
+        Self::free_time_to(model, h, v_td, f64::EPSILON)
+    }
+
+    /// [`EnergyOptimal::free_time`] with every bisection stopped at `rel` of its initial
+    /// width (machine precision: `f64::EPSILON`; a start for Newton's method needs far less).
+    fn free_time_to(model: Model, h: f64, v_td: f64, rel: f64) -> Result<(Arc, f64)> {
         let w0 = model.free_time_w0();
         let scale = model.w_max / (2.0 * h / model.g).sqrt();
         // Signed miss: speed at h_end minus -v_td; if the vehicle stops above h_end it has
         // braked too hard and the miss is v_td plus the height left (positive, continuous).
         let miss = |x: f64| -> (Arc, f64, f64) {
             let arc = Arc::new(model, w0, scale * x.exp());
-            let t_stop = Self::stop_time(&arc);
+            let t_stop = Self::stop_time(&arc, rel);
             let left = h + arc.at(t_stop).dz;
             if left > 0.0 {
                 return (arc, t_stop, v_td + left);
             }
-            let t = bisect(|t| -(h + arc.at(t).dz), 0.0, t_stop);
+            let t = bisect_to(|t| -(h + arc.at(t).dz), 0.0, t_stop, rel);
             (arc, t, arc.at(t).v + v_td)
         };
         if miss(-X_RANGE).2 >= 0.0 || miss(X_RANGE).2 < 0.0 {
@@ -335,19 +346,20 @@ impl EnergyOptimal {
                 "energy_optimal: no ramp steepness lands from {h} m at {v_td} m/s"
             )));
         }
-        let x = bisect(|x| miss(x).2, -X_RANGE, X_RANGE);
+        let x = bisect_to(|x| miss(x).2, -X_RANGE, X_RANGE, rel);
         let (arc, t_f, _) = miss(x);
         Ok((arc, t_f))
     }
 
-    /// When the velocity of `arc` returns to 0 after its minimum (at hover rotor speed).
-    fn stop_time(arc: &Arc) -> f64 {
+    /// When the velocity of `arc` returns to 0 after its minimum (at hover rotor speed), by
+    /// bisection to `rel` of the bracket.
+    fn stop_time(arc: &Arc, rel: f64) -> f64 {
         let t_hover = (arc.model.w_hover() - arc.w0) / arc.w1;
         let v2 = arc.at2.v;
         if v2 < 0.0 {
             arc.t2 - v2 / arc.model.accel(arc.model.w_max)
         } else {
-            bisect(|t| arc.at(t).v, t_hover.max(0.0), arc.t2)
+            bisect_to(|t| arc.at(t).v, t_hover.max(0.0), arc.t2, rel)
         }
     }
 
