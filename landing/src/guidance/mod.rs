@@ -347,8 +347,9 @@ impl Guidance {
     }
 
     /// The duration [s] of the landing planned for the vehicle assumed before anything is
-    /// learned, from rest at h_start: what a vehicle that flies its plan exactly takes (and the
-    /// open-loop profile of that vehicle and reserve lasts).
+    /// learned, from rest at h_start: what a vehicle that flies its plan exactly takes until
+    /// the guidance holds h_end (the plan's touchdown, or its arrival within [`ARRIVED`] of
+    /// h_end where it creeps in slowly: eq 58 reaches the ground only long after).
     pub fn planned_duration(&self) -> f64 {
         let c = &self.config;
         let cap = self.capability();
@@ -356,9 +357,22 @@ impl Guidance {
         let vehicle = cap.plan_vehicle(&c.vehicle);
         let mut shape =
             plan::shape_for(c.profile, &c.options, &vehicle, h, c.descent.t_start).unwrap_or(Shape::MinimumTime);
-        plan::replan(&mut shape, &c.vehicle, &cap, (c.descent.t_start, h, 0.0), None)
-            .0
-            .duration()
+        let (plan, _) = plan::replan(&mut shape, &c.vehicle, &cap, (c.descent.t_start, h, 0.0), None);
+        // A plan from rest descends monotonically: the first time within ARRIVED, by bisection.
+        let (mut lo, mut hi) = (0.0, plan.duration());
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if plan.at(mid).z < ARRIVED {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        if plan.at(hi).vz.abs() < ARRIVED / 0.1 {
+            hi
+        } else {
+            plan.duration()
+        }
     }
 
     /// The vehicle as estimated now.
