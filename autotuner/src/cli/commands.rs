@@ -801,7 +801,13 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
         Some(r) => r.clone(),
         None => default_bundle(false)?,
     };
-    let s = Scenario::paper(a.profile);
+    let s = Scenario {
+        guidance: match a.guidance {
+            GuidanceArg::Replan => GuidanceMode::Replan,
+            GuidanceArg::OpenLoop => GuidanceMode::OpenLoop,
+        },
+        ..Scenario::paper(a.profile)
+    };
     let gains = tune::paper_gains(a.profile).unwrap_or(Gains::pd(4.0, 0.5));
     let mut evals = Vec::new();
     let native = Evaluator::native(s.clone()).map_err(fail)?;

@@ -549,6 +549,9 @@ pub struct BenchArgs {
     /// The profile.
     #[arg(long, default_value = "minimum_energy")]
     pub profile: landing::ProfileKind,
+    /// The reference of the timed loops: the replanning guidance or the open-loop profile.
+    #[arg(long, value_enum, default_value_t = GuidanceArg::Replan)]
+    pub guidance: GuidanceArg,
     /// Points per axis of the exhaustive (Kp, Kd) grid the optimiser is checked against, on
     /// each corrected profile (native loop).
     #[arg(long, default_value_t = 41)]

@@ -472,24 +472,39 @@ impl Figure for ReservePlot<'_> {
             .filter_map(|p| {
                 p.landing
                     .mean_energy_j
-                    .map(|e| (1e3 * p.landing.worst_undershoot_m, e, p))
+                    .map(|e| ((1e3 * p.landing.worst_undershoot_m).max(1.0), e, p))
             })
             .collect();
         let tol = 1e3 * c.undershoot_tolerance_m;
-        let x = padded_range(points.iter().map(|q| q.0).chain([0.0, tol]));
-        let line = Line::new(
-            "mean descent energy of the runs that landed",
-            RUN_COLOURS[0],
-            false,
-            points.iter().map(|q| (q.0, q.1)).collect(),
-        );
-        let y = y_range(std::slice::from_ref(&line));
-        let mut chart = line_chart(
-            &root,
-            ("worst undershoot below h_end [mm]", x),
-            ("energy [J]", y),
-            std::slice::from_ref(&line),
-        )?;
+        // Undershoots from millimetres to a crash on the ground: a log axis.
+        let (lo, hi) = points
+            .iter()
+            .map(|q| q.0)
+            .chain([tol])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let x = (0.7 * lo, 1.6 * hi);
+        let y = padded_range(points.iter().map(|q| q.1));
+        let mut chart = ChartBuilder::on(&root)
+            .margin(10)
+            .margin_right(28)
+            .x_label_area_size(44)
+            .y_label_area_size(76)
+            .build_cartesian_2d((x.0..x.1).log_scale(), y.0..y.1)?;
+        chart
+            .configure_mesh()
+            .x_desc("worst undershoot below h_end [mm] (log scale)")
+            .y_desc("mean descent energy of the runs that landed [J]")
+            .x_label_formatter(&|v| short(*v))
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17))
+            .light_line_style(WHITE)
+            .bold_line_style(BLACK.mix(0.12))
+            .draw()?;
+        let style = RUN_COLOURS[0].stroke_width(2);
+        chart
+            .draw_series(LineSeries::new(points.iter().map(|q| (q.0, q.1)), style))?
+            .label("one point per thrust reserve")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 26, y)], style));
         chart
             .draw_series(DashedLineSeries::new(
                 [(tol, y.0), (tol, y.1)],
@@ -500,6 +515,7 @@ impl Figure for ReservePlot<'_> {
             .label(format!("crash: more than {} mm below h_end", short(tol)))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 26, y)], LIMIT_COLOUR.stroke_width(2)));
         let default = self.default_reserve;
+        let split = (x.0 * x.1).sqrt();
         chart.draw_series(points.iter().map(|&(ux, ey, p)| {
             let l = &p.landing;
             let fill = if l.crashes > 0 { CRASHED_COLOUR } else { RUN_COLOURS[0] };
@@ -513,13 +529,19 @@ impl Figure for ReservePlot<'_> {
             } else {
                 5
             };
-            let style = TextStyle::from((FAMILY, 13).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
-            EmptyElement::at((ux, ey)) + Circle::new((0, 0), size, fill.filled()) + Text::new(label, (9, 0), style)
+            // Names right of the middle end at their marker, so they stay on the canvas.
+            let (dx, h_pos) = if ux > split {
+                (-10, HPos::Right)
+            } else {
+                (10, HPos::Left)
+            };
+            let style = TextStyle::from((FAMILY, 13).into_font()).pos(Pos::new(h_pos, VPos::Center));
+            EmptyElement::at((ux, ey)) + Circle::new((0, 0), size, fill.filled()) + Text::new(label, (dx, 0), style)
         }))?;
         chart
             .draw_series(std::iter::once(Circle::new((x.0, y.0), 0, WHITE.filled())))?
             .label(format!(
-                "thrust reserve at each point (large: the default, {}; grey: some runs crashed)",
+                "large: the default reserve, {}; grey: some runs crashed",
                 short(default)
             ))
             .legend(|(x, y)| Circle::new((x + 13, y), 8, RUN_COLOURS[0].filled()));
