@@ -1165,3 +1165,135 @@ fn robust_flags_and_scenario_files_are_checked() {
     assert_eq!(v["validation"]["comparisons"][0]["profile"], "minimum_energy");
     assert!(v["validation"]["held_out_runs"].as_u64().is_some_and(|n| n >= 32));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The landing guidance from the command line.
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn bad_guidance_flags_are_refused_naming_them() {
+    for (args, name, range) in [
+        (&["--thrust-reserve", "1.5"][..], "--thrust-reserve", "(0, 1]"),
+        (&["--thrust-reserve", "0"][..], "--thrust-reserve", "(0, 1]"),
+        (&["--plant-mass=-1"][..], "--plant-mass", "> 0 kg"),
+        (
+            &["--plant-omega-max", "1000"][..],
+            "--plant-omega-max",
+            "too low to hover",
+        ),
+        (&["--guidance", "sideways"][..], "--guidance", "replan"),
+    ] {
+        assert_fails(&simulate_native(args), 2, name, &[range]);
+    }
+    let r = run(&["evaluate", "--backend", "native", "--reserve-sweep"]);
+    assert_fails(&r, 2, "--validate", &[]);
+}
+
+/// The metrics `evaluate --json` prints for one profile.
+fn evaluated(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "evaluate",
+        "--backend",
+        "native",
+        "--profile",
+        "energy_optimal",
+        "--kp",
+        "1.7",
+        "--kd",
+        "0.3",
+    ];
+    args.extend_from_slice(extra);
+    args.push("--json");
+    let r = run(&args);
+    assert_ok(&r);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("json");
+    v[0]["evaluation"]["metrics"].clone()
+}
+
+#[test]
+fn a_heavy_weak_plant_crashes_the_open_loop_reference_and_lands_on_the_guidance() {
+    let plant = [
+        "--plant-mass",
+        "0.0748",
+        "--plant-omega-max",
+        "2236.07",
+        "--tau-motor",
+        "0.03",
+    ];
+    let guided = evaluated(&plant);
+    let open = evaluated(&[&plant[..], &["--guidance", "open-loop"]].concat());
+    let under = |m: &serde_json::Value| m["undershoot"].as_f64().expect("undershoot");
+    // The worst corner of the scenario set (4 noise seeds): the open loop goes 10 cm and more
+    // below the floor; the guidance stays within the 2 cm the hover on the estimate wanders
+    // (20.2 mm worst of the 4 seeds: this corner is the reserve's margin).
+    assert!(under(&open) > 0.1, "open loop: {open}");
+    assert!(under(&guided) < 0.025, "guided: {guided}");
+    // The descent's energy is reported for a landing, beside the whole run's.
+    let e = guided["descent_energy"].as_f64().expect("landed");
+    assert!(e > 2.0 && e < guided["energy"].as_f64().expect("energy"), "{guided}");
+}
+
+#[test]
+fn tune_robust_out_writes_the_validation_and_the_price_of_robustness() {
+    let root = scratch();
+    let dir = root.path().join("robust");
+    let r = run(&[
+        "tune",
+        "--backend",
+        "native",
+        "--robust",
+        "--profile",
+        "energy_optimal",
+        "--starts",
+        "1",
+        "--max-iters",
+        "15",
+        "--scenarios",
+        "4",
+        "--noise-seeds",
+        "1",
+        "--heatmap-grid",
+        "0",
+        "--quiet",
+        "--out",
+        utf8(&dir),
+    ]);
+    assert_ok(&r);
+    assert!(
+        r.stdout.contains("crashes") && r.stdout.contains("E/E*"),
+        "{}",
+        r.stdout
+    );
+    let text = fs::read_to_string(dir.join("validation.json")).expect("validation.json");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let row = &v["profiles"][0];
+    assert_eq!(row["profile"], "energy_optimal");
+    for set in ["nominal", "robust"] {
+        for field in [
+            "draws",
+            "crashes",
+            "worst_undershoot_m",
+            "mean_landing_time_s",
+            "mean_energy_j",
+            "energy_vs_optimum",
+        ] {
+            assert!(!row[set][field].is_null(), "{set}.{field} in {text}");
+        }
+        // 32 held-out draws (at least: the tuning set had 4) and the ranges' 8 corners.
+        assert_eq!(row[set]["draws"], 40, "{text}");
+        let ratio = row[set]["energy_vs_optimum"].as_f64().expect("ratio");
+        assert!(
+            ratio > 1.0 && ratio < 3.0,
+            "no landing beats its vehicle's optimum: {ratio}"
+        );
+    }
+    let curve = &v["reserve_tradeoff"][0];
+    assert_eq!(curve["points"].as_array().map(Vec::len), Some(11));
+    // Less reserve cannot make the worst undershoot smaller than at the most conservative one.
+    let under = |i: usize| curve["points"][i]["worst_undershoot_m"].as_f64().expect("under");
+    assert!(under(10) >= under(0), "{curve}");
+    assert_png(&dir.join("energy_optimal_reserve.png"), (900, 560));
+    let svg = assert_svg(&dir.join("energy_optimal_reserve.svg"));
+    assert!(svg.contains("price of robustness"), "{svg}");
+    assert!(dir.join("reserve_tradeoff.json").is_file());
+}

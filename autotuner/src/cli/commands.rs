@@ -67,11 +67,24 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
         ..s.vehicle
     };
     if a.plant_mass.is_some() || a.plant_omega_max.is_some() {
-        s.plant = Some(Vehicle {
+        let plant = Vehicle {
             mass: a.plant_mass.unwrap_or(s.vehicle.mass),
             omega_max: a.plant_omega_max.unwrap_or(s.vehicle.omega_max),
             ..s.vehicle
-        });
+        };
+        plant.validate().map_err(|e| {
+            Failure::Usage(format!(
+                "--plant-mass / --plant-omega-max give no vehicle that flies: {e}"
+            ))
+        })?;
+        s.plant = Some(plant);
+    }
+    if let Some(r) = a.thrust_reserve {
+        if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+            return Err(Failure::Usage(format!(
+                "--thrust-reserve = {r} is out of range: must be in (0, 1]"
+            )));
+        }
     }
     s.guidance = match a.guidance {
         GuidanceArg::Replan => GuidanceMode::Replan,
