@@ -779,7 +779,8 @@ fn tune_out_writes_every_table_matching_the_json() {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 12, "{names:?}");
+    // The 12 tables, packages and plots, the reserve plot (PNG, SVG) and its data.
+    assert_eq!(names.len(), 15, "{names:?}");
     // The plots: Figure 13 (tuned vs Table 2) and the cost map over the box.
     assert_png(&dir.join("minimum_time_figure13.png"), FIGURE13_PX);
     assert_png(&dir.join("minimum_time_cost_map.png"), COST_MAP_PX);
