@@ -81,7 +81,8 @@ impl Vehicle {
         }
         check_above("tau_motor", self.tau_motor, 0.0, true, "s")?;
         let hover = self.hover_thrust();
-        if self.thrust_max() <= hover {
+        // A NaN thrust (constants whose product overflows: inf x 0) is refused too.
+        if self.thrust_max().is_nan() || self.thrust_max() <= hover {
             return Err(Error::range(
                 "omega_max",
                 self.omega_max,
@@ -93,7 +94,7 @@ impl Vehicle {
                 ),
             ));
         }
-        if self.thrust_min() >= hover {
+        if self.thrust_min().is_nan() || self.thrust_min() >= hover {
             return Err(Error::range(
                 "omega_min",
                 self.omega_min,
