@@ -234,8 +234,18 @@ fn minimum_time_flown_open_loop_lands_at_rest() {
         .step(p.sample(0.5 * (t_s + p.duration())).thrust_ff, p.duration() - t_s)
         .unwrap();
     assert!(out.z.abs() < 1e-9 && out.vz.abs() < 1e-9, "{out:?}");
-    assert!(out.touchdown_speed < 1e-9);
-    assert!((plant.state().touchdown_time.unwrap_or(p.duration()) - p.duration()).abs() < 1e-9);
+    // The braking arc ends tangent to the ground (z and vz both 0 at t_f, within rounding:
+    // 7e-16 m above it here, so no touchdown is recorded yet); with the motors cut the plant
+    // must touch down at once, at rest. 1e-9 m too high would land 1.4e-5 s late at 1.4e-4 m/s.
+    let out = plant.step(0.0, 0.005).unwrap();
+    assert!(out.on_ground && out.z == 0.0 && out.vz == 0.0, "{out:?}");
+    let touchdown = plant.state().touchdown_time.expect("the plant recorded no touchdown");
+    assert!(
+        (touchdown - p.duration()).abs() < 1e-6,
+        "touchdown at {touchdown} s, t_f = {} s",
+        p.duration()
+    );
+    assert!(out.touchdown_speed < 1e-6, "touchdown at {} m/s", out.touchdown_speed);
 }
 
 #[test]
