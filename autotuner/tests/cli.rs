@@ -4,8 +4,9 @@
 //! each PNG decoded, each SVG parsed).
 //!
 //! The FMU cases need the bundle: set `AUTOTUNER_FMU_DIR` to the directory holding `2.0/` and
-//! `3.0/` (`target/fmu` after `autotuner bundle`). Without it they print why and pass; with it set
-//! and the archives missing they fail. Every FMU run passes `--fmu-dir` and every other run
+//! `3.0/` (`target/fmu` after `autotuner bundle`). Without it they fail under CI (`CI=1` or
+//! `REQUIRE_FMU_TESTS=1`) and otherwise print `SKIPPED` on the terminal and pass; with it set and
+//! the archives missing they fail. Every FMU run passes `--fmu-dir` and every other run
 //! `--backend native`, so no test triggers a bundle build.
 
 use autotuner::scenario::Scenario;
@@ -14,6 +15,8 @@ use std::fs;
 use std::io::{Read as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod common;
 
 const BIN: &str = env!("CARGO_BIN_EXE_autotuner");
 const PLANT: &str = "QuadrotorPlant.fmu";
@@ -298,7 +301,7 @@ fn plant_trace_refuses_nan_and_words_naming_the_file_and_line() {
 /// present: a set variable whose archives are missing fails the test.
 fn fmu_dir(version: &str) -> Option<PathBuf> {
     let Some(dir) = std::env::var_os("AUTOTUNER_FMU_DIR") else {
-        eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
+        common::skip("AUTOTUNER_FMU_DIR is not set");
         return None;
     };
     let dir = PathBuf::from(dir).join(version);
@@ -1066,7 +1069,7 @@ fn help_and_usage_errors_exit_as_documented() {
 #[test]
 fn tune_through_the_fmus_gives_the_same_gains_on_one_or_two_threads() {
     let Some(dir) = std::env::var_os("AUTOTUNER_FMU_DIR") else {
-        eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
+        common::skip("AUTOTUNER_FMU_DIR is not set");
         return;
     };
     let fmus = Path::new(&dir).join("2.0");

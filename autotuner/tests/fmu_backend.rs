@@ -1,7 +1,11 @@
 //! The FMU backend against the native one. Needs the built FMUs: set `AUTOTUNER_FMU_DIR` to the
 //! directory holding `2.0/` and `3.0/` with `QuadrotorPlant.fmu`, `LandingReference.fmu`,
 //! `AltitudeSensing.fmu`, `AltitudeController.fmu`
-//! (`target/fmu` after bundling). Without it these tests print why and pass.
+//! (`target/fmu` after bundling). Without it these tests fail under CI (`CI=1`, or
+//! `REQUIRE_FMU_TESTS=1` as `scripts/run test` sets) and otherwise print `SKIPPED` on the terminal
+//! and pass.
+
+mod common;
 
 use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet};
 use autotuner::objective::{BackendSpec, Evaluator};
@@ -13,7 +17,7 @@ use std::path::PathBuf;
 
 fn fmu_dirs() -> Option<Vec<(String, PathBuf)>> {
     let Some(dir) = std::env::var_os("AUTOTUNER_FMU_DIR") else {
-        eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
+        common::skip("AUTOTUNER_FMU_DIR is not set");
         return None;
     };
     let dir = PathBuf::from(dir);

@@ -2,12 +2,15 @@
 //! FMUs through our importer side, the
 //! `fmi` crate (the fmpy suite in tests/ does the same through fmpy and checks the log messages):
 //! every bad call is an error status, and the instance recovers through reset. Needs
-//! `AUTOTUNER_FMU_DIR` (target/fmu after bundling); without it the tests print why and pass.
+//! `AUTOTUNER_FMU_DIR` (target/fmu after bundling); without it the tests fail under CI (`CI=1` or
+//! `REQUIRE_FMU_TESTS=1`) and otherwise print `SKIPPED` on the terminal and pass.
 
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
 use fmi::traits::FmiInstance;
 use std::path::PathBuf;
+
+mod common;
 
 // Value references, from modelDescription/.
 const THRUST_CMD: u32 = 1;
@@ -109,7 +112,7 @@ fn dir() -> Option<PathBuf> {
     match std::env::var_os("AUTOTUNER_FMU_DIR") {
         Some(d) => Some(PathBuf::from(d)),
         None => {
-            eprintln!("skipped: AUTOTUNER_FMU_DIR is not set (point it at target/fmu)");
+            common::skip("AUTOTUNER_FMU_DIR is not set");
             None
         }
     }

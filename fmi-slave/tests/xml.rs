@@ -418,7 +418,9 @@ fn declared_feedthrough_becomes_dependencies() {
 
 /// fmpy's schema and consistency checks. `FMPY_PYTHON` names a Python with fmpy (the test
 /// command sets it to the project's venv, and then the check is required); without it the
-/// test looks for fmpy in `python3` and skips, saying so, when there is none.
+/// test looks for fmpy in `python3`. When there is none it fails under CI (`CI` set to anything
+/// but empty, `0` or `false`, or `REQUIRE_FMU_TESTS=1`), and otherwise says `SKIPPED` on the
+/// terminal (stderr written directly: the test harness captures only `eprintln!`) and passes.
 #[test]
 fn written_files_pass_fmpy_validate() {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("md");
@@ -432,7 +434,16 @@ fn written_files_pass_fmpy_validate() {
         .is_ok_and(|s| s.success());
     if !has_fmpy {
         assert!(required.is_none(), "FMPY_PYTHON={python:?} has no fmpy");
-        eprintln!("fmpy not installed (set FMPY_PYTHON): skipping fmpy validation");
+        let set = |name: &str| std::env::var(name).is_ok_and(|v| !matches!(v.trim(), "" | "0" | "false"));
+        assert!(
+            !(set("CI") || set("REQUIRE_FMU_TESTS")),
+            "no fmpy in {python:?} (set FMPY_PYTHON), and CI=1 / REQUIRE_FMU_TESTS=1 requires the fmpy validation"
+        );
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED written_files_pass_fmpy_validate: fmpy is not installed in {python:?} (set FMPY_PYTHON)"
+        );
         return;
     }
     for (v, id) in [
