@@ -39,8 +39,8 @@
 //! back OK. A failure panics with the model, version, seed, call number and the calls before
 //! it; a run is a function of its seed.
 //!
-//! Calls per seed: [`DEFAULT_CALLS`], or the environment variable `FMI_SLAVE_FUZZ_CALLS`;
-//! three seeds from `FMI_SLAVE_FUZZ_SEED` (default 1) on.
+//! Calls per seed: [`DEFAULT_CALLS`], or the environment variable `FMI_SLAVE_FUZZ_CALLS` (at
+//! least [`GUARDED_CALLS`]); three seeds from `FMI_SLAVE_FUZZ_SEED` (default 1) on.
 
 mod call;
 mod log;
@@ -65,6 +65,10 @@ use crate::xml::FmiVersion;
 
 /// Calls per seed and version in the test suite.
 pub const DEFAULT_CALLS: u64 = 30_000;
+
+/// The fewest calls per seed for which [`run_seeds`] checks that the runs reached every status,
+/// steps and restored states (and the fewest [`run`] accepts).
+pub const GUARDED_CALLS: u64 = 1000;
 
 /// The fuzzer's tests for a model crate: one per FMI version, against the FMU the crate
 /// `$krate` exports (see the [module documentation](crate::fuzz)).
@@ -152,17 +156,24 @@ fn env_u64(name: &str) -> Option<u64> {
 
 /// Fuzzes the FMU `E` in `version` as the test suite does: [`run_seeds`] with three seeds from
 /// `FMI_SLAVE_FUZZ_SEED` (default 1) on, each [`DEFAULT_CALLS`] or `FMI_SLAVE_FUZZ_CALLS`
-/// calls.
+/// calls. Fewer than [`GUARDED_CALLS`] calls per seed are refused (a panic naming the
+/// variable): the coverage check of [`run_seeds`] would not apply, and the test would pass
+/// whatever the FMU does.
 pub fn run<E: Exports>(version: FmiVersion) -> Report {
     let calls = env_u64("FMI_SLAVE_FUZZ_CALLS").unwrap_or(DEFAULT_CALLS);
+    assert!(
+        calls >= GUARDED_CALLS,
+        "FMI_SLAVE_FUZZ_CALLS={calls}: the suite's fuzz runs need at least {GUARDED_CALLS} calls per seed, \
+         below which their coverage check does not apply (call run_seeds for a shorter run)"
+    );
     let first = env_u64("FMI_SLAVE_FUZZ_SEED").unwrap_or(1);
     run_seeds::<E>(version, first..first + 3, calls)
 }
 
 /// Fuzzes the FMU `E` in `version` (see the [module documentation](self)), `calls` calls for
 /// each seed. Prints the report to stderr and returns it; panics on the first failed check,
-/// and if runs of at least 1000 calls per seed missed OK, Discard or Error statuses,
-/// successful steps or restored states.
+/// and if runs of at least [`GUARDED_CALLS`] calls per seed missed OK, Discard or Error
+/// statuses, successful steps or restored states.
 pub fn run_seeds<E: Exports>(version: FmiVersion, seeds: std::ops::Range<u64>, calls: u64) -> Report {
     let mut report = Report::default();
     for seed in seeds.clone() {
@@ -176,7 +187,7 @@ pub fn run_seeds<E: Exports>(version: FmiVersion, seeds: std::ops::Range<u64>, c
     }
     let name = E::Model::INFO.model_name;
     eprintln!("fuzz {name} FMI {}, seeds {seeds:?}: {report}", version.as_str());
-    if calls >= 1000 {
+    if calls >= GUARDED_CALLS {
         let [ok, discard, error] = report.statuses;
         assert!(
             ok > 0 && discard > 0 && error > 0 && report.steps > 0 && report.restored > 0,
