@@ -117,8 +117,8 @@ proptest! {
     fn sensing_from_state_never_panics_and_names_what_it_refuses(c in config(), line in proptest::collection::vec((maybe(1.0), maybe(0.0)), 0..4), x in [maybe(1.0), maybe(0.0)], p in [maybe(1e-3), maybe(0.0), maybe(0.0), maybe(1e-3)], a_prev in maybe(0.0), out in [maybe(1.0), maybe(0.0), maybe(1.0), maybe(0.0)], word_pos in prop_oneof![Just(0u128), 0..1_000_000u128, any::<u128>()]) {
         let numbers: Vec<f64> = line.iter().flat_map(|&(z, a)| [z, a]).chain(x).chain(p).chain([a_prev]).chain(out).collect();
         let expected = config_error(&c)
-            .or((line.len() != c.delay - 1).then_some("delay line"))
-            .or(numbers.iter().any(|n| !n.is_finite()).then_some("sensing state"));
+            .or_else(|| (Some(line.len()) != c.delay.checked_sub(1)).then_some("delay line"))
+            .or_else(|| numbers.iter().any(|n| !n.is_finite()).then_some("sensing state"));
         let state = SensingState {
             noise_word_pos: word_pos,
             line: line.iter().map(|&(z_sonar, az_imu)| Reading { z_sonar, az_imu }).collect(),
