@@ -395,4 +395,107 @@ mod tests {
             .to_string();
         assert!(e.contains("dt"), "{e}");
     }
+
+    /// One period of a controller with reference feedforward, period 0.5 s, hover 0.25 N and
+    /// limit `t_max`, from an empty integrator: (thrust, integral after).
+    fn one_period(gains: Gains, t_max: f64, r: Reference, z: f64, vz: f64) -> (f64, f64) {
+        let options = ControllerOptions {
+            feedforward: Feedforward::Reference,
+            ..ControllerOptions::default()
+        };
+        let mut c = Pid::new(gains, options, 0.5, 0.25, t_max).expect("valid controller");
+        let u = c.update(&r, z, vz);
+        (u, c.integral())
+    }
+
+    #[test]
+    fn conditional_integration_at_and_beyond_each_limit() {
+        // Exact binary fractions: thrust = ff + Kp e + Kd de + Ki I, I = e dt unless the output
+        // with it lies strictly beyond a limit and Ki e pushes further into that limit.
+        let g = |kp: f64, ki: f64, kd: f64| Gains { kp, ki, kd };
+        let up = |ff: f64| Reference {
+            z: 1.0,
+            vz: 0.0,
+            thrust_ff: ff,
+        };
+        let down = |ff: f64| Reference {
+            z: 0.0,
+            vz: 0.0,
+            thrust_ff: ff,
+        };
+        #[rustfmt::skip]
+        let cases = [
+            // (what, gains, t_max, reference, z, vz, thrust, integral)
+            ("linear, e > 0: integrates", g(0.0, 0.25, 0.0), 1.0, up(0.5), 0.0, 0.0, 0.625, 0.5),
+            ("exactly at T_max: integrates", g(0.0, 1.0, 0.0), 1.0, up(0.5), 0.0, 0.0, 1.0, 0.5),
+            ("beyond T_max by the new term: holds", g(0.0, 1.0, 0.0), 0.75, up(0.5), 0.0, 0.0, 0.5, 0.0),
+            ("exactly at 0: integrates", g(0.0, 1.0, 0.0), 1.0, down(0.5), 1.0, 0.0, 0.0, -0.5),
+            ("below 0 by the new term: holds", g(0.0, 1.0, 0.0), 1.0, down(0.25), 1.0, 0.0, 0.25, 0.0),
+            // Saturated by the derivative term while Ki e pulls back out: integrates.
+            ("below 0, e > 0: integrates", g(0.0, 1.0, 1.0), 1.0, up(0.25), 0.0, 2.0, 0.0, 0.5),
+            ("beyond T_max, e < 0: integrates", g(0.0, 1.0, 1.0), 1.0, down(0.25), 1.0, -2.0, 1.0, -0.5),
+            // Ki = 0: the new term pushes nowhere, so the integral is the plain sum.
+            ("Ki = 0 beyond T_max: integrates", g(1.0, 0.0, 0.0), 1.0, up(0.5), 0.0, 0.0, 1.0, 0.5),
+            ("Ki = 0 below 0: integrates", g(1.0, 0.0, 0.0), 1.0, down(0.5), 1.0, 0.0, 0.0, -0.5),
+        ];
+        for (what, gains, t_max, r, z, vz, thrust, integral) in cases {
+            assert_eq!(one_period(gains, t_max, r, z, vz), (thrust, integral), "{what}");
+        }
+        // An infinite error saturates and leaves the integral as it was (not infinite).
+        for z in [f64::NEG_INFINITY, f64::INFINITY] {
+            let r = Reference {
+                z: 0.5,
+                vz: 0.0,
+                thrust_ff: 0.5,
+            };
+            assert_eq!(one_period(g(1.0, 1.0, 0.0), 1.0, r, z, 0.0).1, 0.0, "z = {z}");
+        }
+    }
+
+    #[test]
+    fn reset_and_restore_set_the_integrator() {
+        let gains = Gains {
+            kp: 1.0,
+            ki: 0.5,
+            kd: 0.0,
+        };
+        let r = Reference {
+            z: 1.0,
+            vz: 0.0,
+            thrust_ff: 0.0,
+        };
+        let mut c = pid(gains, ControllerOptions::default());
+        for _ in 0..10 {
+            c.update(&r, 0.9, 0.0);
+        }
+        assert!((c.integral() - 10.0 * 0.1 * 0.005).abs() < 1e-15, "{}", c.integral());
+        c.reset();
+        assert_eq!(c.integral(), 0.0);
+        let fresh = pid(gains, ControllerOptions::default()).update(&r, 0.9, 0.0);
+        assert_eq!(c.update(&r, 0.9, 0.0), fresh, "after reset: a fresh controller");
+        c.restore(0.25).expect("a finite integral");
+        assert_eq!(c.integral(), 0.25);
+        let u = c.update(&r, 0.9, 0.0);
+        assert!((u - (M * G + 0.1 + 0.5 * (0.25 + 0.1 * 0.005))).abs() < 1e-15, "{u}");
+        let restored = c.integral();
+        assert!((restored - (0.25 + 0.1 * 0.005)).abs() < 1e-15, "{restored}");
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = c.restore(bad).expect_err("a non-finite integral").to_string();
+            assert!(e.starts_with("integral = "), "{e}");
+        }
+        assert_eq!(c.integral(), restored, "a refused restore changes nothing");
+    }
+
+    #[test]
+    fn a_profile_sample_is_the_reference() {
+        let s = crate::Sample {
+            z: 1.25,
+            vz: -0.5,
+            az: 2.0,
+            thrust_ff: 0.8,
+            landed: false,
+        };
+        let r = Reference::from(s);
+        assert_eq!((r.z, r.vz, r.thrust_ff), (1.25, -0.5, 0.8));
+    }
 }
