@@ -411,3 +411,72 @@ fn bad_parameters_are_named() {
     assert_eq!(s, before, "a refused step changes nothing");
     assert!(Sensing::new(base, f64::NAN, 0.0, 0.0).is_err());
 }
+
+#[test]
+fn kalman_parts_are_the_numbers_it_was_made_from() {
+    // What an FMU state stores: x, P row by row (not symmetric here, so a transpose shows) and
+    // the previous acceleration, each a different number.
+    let (x, p, a) = ([1.25, -0.5], [0.1, 0.2, 0.3, 0.4], -2.0);
+    let k = Kalman::from_parts(x, p, a);
+    assert_eq!(k.parts(), (x, p, a));
+    assert_eq!(
+        (k.x[0], k.x[1], k.p[(0, 1)], k.p[(1, 0)], k.a_prev),
+        (1.25, -0.5, 0.2, 0.3, -2.0)
+    );
+    let rest = Kalman::at_rest(2.0, 0.25, 0.5);
+    assert_eq!(rest.parts(), ([2.0, 0.25], [0.0; 4], 0.5));
+}
+
+#[test]
+fn a_reading_exactly_at_the_gate_is_used_and_one_beyond_it_is_not() {
+    // "Readings more than outlier_max from the prediction are rejected": at rest at 1 m the
+    // prediction is exactly 1 m, and 1.25 m is exactly 0.25 m from it.
+    let at = |y: f64| {
+        let mut k = Kalman::from_parts([1.0, 0.0], [0.01, 0.0, 0.0, 0.01], 0.0);
+        let used = k.process(
+            Reading {
+                z_sonar: y,
+                az_imu: 0.0,
+            },
+            TS,
+            0.0005,
+            0.1,
+            0.25,
+        );
+        (used, k.x[0])
+    };
+    let (used, z) = at(1.25);
+    assert!(used && z > 1.0, "at the gate: used {used}, z {z}");
+    for y in [1.25f64.next_up(), 0.75f64.next_down()] {
+        assert_eq!(at(y), (false, 1.0), "{y} m, beyond the gate");
+    }
+    assert!(at(0.75).0, "at the gate below");
+}
+
+#[test]
+fn a_reading_is_the_truth_plus_the_scaled_pair_then_floored() {
+    // One draw per sample: the cosine branch (first) to the sonar, the sine branch to the
+    // accelerometer, each times its standard deviation, added to the truth.
+    let cfg = SensorConfig {
+        seed: 9,
+        ..SensorConfig::rolling_spider()
+    };
+    let mut s = Sensing::new(cfg, 2.0, 0.0, 0.0).expect("valid");
+    let mut noise = Noise::new(9);
+    for (j, z) in [2.0, 1.0, 0.5, 0.45, 0.44, 0.3, 0.0].into_iter().enumerate() {
+        let az = 0.1 * j as f64 - 0.3;
+        let (nz, na) = noise.pair();
+        let r = s.read(z, az);
+        assert_eq!(r.z_sonar, (z + 0.02 * nz).max(0.44), "sonar at {z} m");
+        assert_eq!(r.az_imu, az + 0.273 * na, "accelerometer at {az} m/s^2");
+    }
+    let mut exact = Sensing::new(quiet(), 2.0, 0.0, 0.0).expect("valid");
+    assert_eq!(
+        exact.read(1.5, -0.25),
+        Reading {
+            z_sonar: 1.5,
+            az_imu: -0.25
+        }
+    );
+    assert_eq!(exact.read(0.2, 0.0).z_sonar, 0.44);
+}
