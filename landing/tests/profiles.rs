@@ -268,3 +268,56 @@ fn minimum_energy_beta_below_the_edge_is_refused() {
     .unwrap_err();
     assert!(e.to_string().contains("beta"), "{e}");
 }
+
+#[test]
+fn each_profile_reports_what_it_was_built_from() {
+    // Not the default vehicle (which is the Rolling Spider), and a descent that starts late and
+    // ends above the ground.
+    let v = Vehicle {
+        mass: 0.08,
+        omega_max: 2800.0,
+        ..rs()
+    };
+    let d = Descent::new(3.0, 0.5, 1.5).unwrap();
+    for kind in ProfileKind::ALL {
+        let p = build(kind, &v, d, ProfileOptions::default()).unwrap();
+        assert_eq!(p.kind(), kind);
+        assert_eq!(p.descent(), &d, "{kind}");
+        assert_eq!(p.vehicle(), &v, "{kind}");
+        match kind {
+            ProfileKind::MinimumTime | ProfileKind::EnergyOptimal => assert_eq!(p.beta(), None, "{kind}"),
+            _ => assert!(
+                p.beta().is_some_and(|b| b.is_finite() && b > 0.0),
+                "{kind}: {:?}",
+                p.beta()
+            ),
+        }
+        for i in 0..=10 {
+            let s = p.sample(d.t_start + p.duration() * i as f64 / 10.0);
+            assert_eq!(s.thrust_ff, v.mass * (s.az + v.g), "{kind}: this vehicle's m (az + g)");
+        }
+    }
+    for (kind, beta) in [
+        (ProfileKind::MinimumEnergy, 1e-12),
+        (ProfileKind::VelocityPenalized, 2e-13),
+    ] {
+        let options = ProfileOptions {
+            beta: Some(beta),
+            ..ProfileOptions::default()
+        };
+        assert_eq!(build(kind, &v, d, options).unwrap().beta(), Some(beta), "{kind}");
+    }
+}
+
+#[test]
+fn minimum_time_brakes_from_the_switch_on() {
+    // Right-continuous like Profile::sample: at t_s the braking arc has begun (z and vz are
+    // continuous there, az jumps from -(g - T_min/m) to T_max/m - g).
+    let v = rs();
+    let p = MinimumTime::new(&v, Descent::landing(2.0).unwrap()).unwrap();
+    let t_s = p.switch_time();
+    let (before, at) = (p.relative(t_s.next_down()), p.relative(t_s));
+    assert_eq!(before.az, -v.g, "free fall before t_s");
+    assert_eq!(at.az, v.accel_max() - v.g, "full thrust at t_s");
+    assert!((before.z - at.z).abs() < 1e-12 && (before.vz - at.vz).abs() < 1e-12);
+}
