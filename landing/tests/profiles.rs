@@ -321,3 +321,41 @@ fn minimum_time_brakes_from_the_switch_on() {
     assert_eq!(at.az, v.accel_max() - v.g, "full thrust at t_s");
     assert!((before.z - at.z).abs() < 1e-12 && (before.vz - at.vz).abs() < 1e-12);
 }
+
+/// The largest az of `p` over its descent, sampled every 0.1 ms.
+fn peak_az(p: &dyn Profile) -> f64 {
+    let n = (p.duration() / 1e-4) as usize;
+    (0..=n)
+        .map(|i| p.relative(p.duration() * i as f64 / n as f64).az)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn minimum_energy_is_refused_where_its_braking_needs_more_than_t_max() {
+    // A weak vehicle (T_max = 1.15 m g: 1.47 m/s^2 of braking) with the Rolling Spider's alpha.
+    // The false-zero curve's peak az falls as 1/sqrt(beta) (its shape depends on alpha only), so
+    // from the peak sampled at one beta, the beta whose peak is exactly the braking limit
+    // follows; 5 % either side of it must be accepted and refused.
+    let strong = rs();
+    let weak = Vehicle {
+        omega_max: (1.15 * strong.hover_thrust() / strong.thrust_at_omega(1.0)).sqrt(),
+        ..strong
+    };
+    let limit = weak.accel_max() - weak.g;
+    assert!((limit / weak.g - 0.15).abs() < 1e-9);
+    let d = Descent::landing(2.0).unwrap();
+    let edge = MinimumEnergy::new(&strong, d, None).unwrap();
+    let beta_at_limit = edge.beta().unwrap() * (peak_az(&edge) / limit).powi(2);
+    let e = MinimumEnergy::new(&weak, d, None).unwrap_err().to_string();
+    assert!(e.contains("above T_max"), "{e}");
+    let e = MinimumEnergy::new(&weak, d, Some(0.95 * beta_at_limit))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("above T_max"), "{e}");
+    let p = MinimumEnergy::new(&weak, d, Some(1.05 * beta_at_limit)).expect("within T_max");
+    assert!(
+        peak_az(&p) < limit && peak_az(&p) > 0.9 * limit,
+        "{} vs {limit}",
+        peak_az(&p)
+    );
+}
