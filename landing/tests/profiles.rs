@@ -359,3 +359,49 @@ fn minimum_energy_is_refused_where_its_braking_needs_more_than_t_max() {
         peak_az(&p)
     );
 }
+
+#[test]
+fn minimum_energy_edge_leaves_room_for_the_minimum_thrust() {
+    // With omega_min > 0 the rotors cannot fall freely: beta* = (alpha D / (g - T_min/m))^2, and
+    // the profile at beta* starts at exactly the least thrust, T_min.
+    let v = Vehicle {
+        omega_min: 0.3 * rs().omega_max,
+        ..rs()
+    };
+    let d = Descent::landing(2.0).unwrap();
+    let p = MinimumEnergy::new(&v, d, None).unwrap();
+    let start = p.sample(0.0);
+    assert!(
+        (start.thrust_ff - v.thrust_min()).abs() < 1e-9 * v.thrust_min(),
+        "start thrust {} vs T_min {}",
+        start.thrust_ff,
+        v.thrust_min()
+    );
+    let free_fall_edge = landing::profiles::beta_star(&rs(), 2.0);
+    assert!(
+        p.beta().unwrap() > 1.1 * free_fall_edge,
+        "{:?} vs {free_fall_edge}",
+        p.beta()
+    );
+    let e = MinimumEnergy::new(&v, d, Some(0.99 * p.beta().unwrap())).unwrap_err();
+    assert!(e.to_string().contains("beta"), "{e}");
+}
+
+#[test]
+fn profile_kinds_have_the_fmu_enumerations_names() {
+    let names = [
+        "minimum_time",
+        "minimum_energy",
+        "velocity_penalized",
+        "velocity_penalized_paper",
+        "energy_optimal",
+    ];
+    for (kind, name) in ProfileKind::ALL.into_iter().zip(names) {
+        assert_eq!(kind.as_str(), name);
+        assert_eq!(kind.to_string(), name);
+        assert_eq!(name.parse::<ProfileKind>(), Ok(kind));
+        assert_eq!(name.replace('_', "-").parse::<ProfileKind>(), Ok(kind));
+    }
+    let e = "minimum".parse::<ProfileKind>().unwrap_err();
+    assert!(e.contains("'minimum'") && names.iter().all(|n| e.contains(n)), "{e}");
+}
