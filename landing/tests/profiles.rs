@@ -405,3 +405,61 @@ fn profile_kinds_have_the_fmu_enumerations_names() {
     let e = "minimum".parse::<ProfileKind>().unwrap_err();
     assert!(e.contains("'minimum'") && names.iter().all(|n| e.contains(n)), "{e}");
 }
+
+#[test]
+fn a_sample_at_t_start_is_the_descents_first_value() {
+    // Right-continuous: the hold of h_start ends at t_start, where the descent's own z, vz and
+    // az (and the feedforward m (az + g) that flies it) begin; free fall for minimum time.
+    let v = rs();
+    let d = Descent::new(2.0, 0.5, 1.0).unwrap();
+    for p in all(&v, d) {
+        let (at, first) = (p.sample(1.0), p.relative(0.0));
+        assert_eq!(
+            (at.z, at.vz, at.az),
+            (0.5 + first.z, first.vz, first.az),
+            "{}",
+            p.kind()
+        );
+        assert_eq!(at.thrust_ff, v.mass * (first.az + v.g), "{}", p.kind());
+        let before = p.sample(1.0f64.next_down());
+        assert_eq!((before.z, before.vz, before.az), (2.0, 0.0, 0.0), "{}", p.kind());
+    }
+    let p = MinimumTime::new(&v, d).unwrap();
+    assert_eq!(p.sample(1.0).thrust_ff, 0.0, "minimum time falls freely from t_start");
+}
+
+#[test]
+fn a_descent_longer_than_a_day_is_refused() {
+    let v = rs();
+    let d = Descent::landing(2.0).unwrap();
+    // The false-zero touchdown pi/psi grows as beta^(1/4): about 4.5 days at beta = 1e8.
+    let e = MinimumEnergy::new(&v, d, Some(1e8)).unwrap_err().to_string();
+    assert!(e.contains("would last") && e.contains("86400"), "{e}");
+    assert!(MinimumEnergy::new(&v, d, Some(1e5)).is_ok(), "about 15 hours");
+    let e = VelocityPenalized::new(&v, d, None, Some(1e5)).unwrap_err().to_string();
+    assert!(e.contains("would last"), "{e}");
+    assert!(VelocityPenalized::new(&v, d, None, Some(8e4)).is_ok());
+}
+
+#[test]
+fn a_velocity_penalized_landing_too_short_names_the_limit_it_breaks() {
+    // With a large beta (1e-6) the profile is the cubic h (1 - 3 s^2 + 2 s^3), whose braking
+    // and falling peaks are both 6 h / t_f^2: above g (free fall, the lower limit) for
+    // t_f = 1 s, between T_max/m - g = 9.40 m/s^2 and g for 1.12 s, within both for 1.2 s.
+    let v = rs();
+    let d = Descent::landing(2.0).unwrap();
+    let with = |t: f64| VelocityPenalized::new(&v, d, Some(1e-6), Some(t));
+    let e = with(1.0).unwrap_err().to_string();
+    assert!(
+        e.contains("below the rotors' minimum") && e.contains("t_land = 1 s is too short"),
+        "{e}"
+    );
+    let e = with(1.12).unwrap_err().to_string();
+    assert!(
+        e.contains("above T_max") && e.contains("t_land = 1.12 s is too short"),
+        "{e}"
+    );
+    let p = with(1.2).expect("within the thrust range");
+    let peak = peak_az(&p);
+    assert!((peak - 12.0 / 1.44).abs() < 1e-3, "{peak}");
+}
