@@ -429,7 +429,7 @@ fn a_sample_at_t_start_is_the_descents_first_value() {
 }
 
 #[test]
-fn a_descent_longer_than_a_day_is_refused() {
+fn a_descent_longer_than_a_day_or_of_no_time_is_refused() {
     let v = rs();
     let d = Descent::landing(2.0).unwrap();
     // The false-zero touchdown pi/psi grows as beta^(1/4): about 4.5 days at beta = 1e8.
@@ -439,6 +439,12 @@ fn a_descent_longer_than_a_day_is_refused() {
     let e = VelocityPenalized::new(&v, d, None, Some(1e5)).unwrap_err().to_string();
     assert!(e.contains("would last"), "{e}");
     assert!(VelocityPenalized::new(&v, d, None, Some(8e4)).is_ok());
+    // The smallest positive t_land: with beta = 1e-6 (k < 1) the duration k t / 2 x 2 / k
+    // underflows to 0 s, which is refused as such (the profile after it would be NaN).
+    let e = VelocityPenalized::new(&v, d, Some(1e-6), Some(f64::from_bits(1)))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("would last 0e0 s"), "{e}");
 }
 
 #[test]
