@@ -234,8 +234,18 @@ fn minimum_time_flown_open_loop_lands_at_rest() {
         .step(p.sample(0.5 * (t_s + p.duration())).thrust_ff, p.duration() - t_s)
         .unwrap();
     assert!(out.z.abs() < 1e-9 && out.vz.abs() < 1e-9, "{out:?}");
-    assert!(out.touchdown_speed < 1e-9);
-    assert!((plant.state().touchdown_time.unwrap_or(p.duration()) - p.duration()).abs() < 1e-9);
+    // The braking arc ends tangent to the ground (z and vz both 0 at t_f, within rounding:
+    // 7e-16 m above it here, so no touchdown is recorded yet); with the motors cut the plant
+    // must touch down at once, at rest. 1e-9 m too high would land 1.4e-5 s late at 1.4e-4 m/s.
+    let out = plant.step(0.0, 0.005).unwrap();
+    assert!(out.on_ground && out.z == 0.0 && out.vz == 0.0, "{out:?}");
+    let touchdown = plant.state().touchdown_time.expect("the plant recorded no touchdown");
+    assert!(
+        (touchdown - p.duration()).abs() < 1e-6,
+        "touchdown at {touchdown} s, t_f = {} s",
+        p.duration()
+    );
+    assert!(out.touchdown_speed < 1e-6, "touchdown at {} m/s", out.touchdown_speed);
 }
 
 #[test]
@@ -257,4 +267,205 @@ fn minimum_energy_beta_below_the_edge_is_refused() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("beta"), "{e}");
+}
+
+#[test]
+fn each_profile_reports_what_it_was_built_from() {
+    // Not the default vehicle (which is the Rolling Spider), and a descent that starts late and
+    // ends above the ground.
+    let v = Vehicle {
+        mass: 0.08,
+        omega_max: 2800.0,
+        ..rs()
+    };
+    let d = Descent::new(3.0, 0.5, 1.5).unwrap();
+    for kind in ProfileKind::ALL {
+        let p = build(kind, &v, d, ProfileOptions::default()).unwrap();
+        assert_eq!(p.kind(), kind);
+        assert_eq!(p.descent(), &d, "{kind}");
+        assert_eq!(p.vehicle(), &v, "{kind}");
+        match kind {
+            ProfileKind::MinimumTime | ProfileKind::EnergyOptimal => assert_eq!(p.beta(), None, "{kind}"),
+            _ => assert!(
+                p.beta().is_some_and(|b| b.is_finite() && b > 0.0),
+                "{kind}: {:?}",
+                p.beta()
+            ),
+        }
+        for i in 0..=10 {
+            let s = p.sample(d.t_start + p.duration() * i as f64 / 10.0);
+            assert_eq!(s.thrust_ff, v.mass * (s.az + v.g), "{kind}: this vehicle's m (az + g)");
+        }
+    }
+    for (kind, beta) in [
+        (ProfileKind::MinimumEnergy, 1e-12),
+        (ProfileKind::VelocityPenalized, 2e-13),
+    ] {
+        let options = ProfileOptions {
+            beta: Some(beta),
+            ..ProfileOptions::default()
+        };
+        assert_eq!(build(kind, &v, d, options).unwrap().beta(), Some(beta), "{kind}");
+    }
+}
+
+#[test]
+fn minimum_time_brakes_from_the_switch_on() {
+    // Right-continuous like Profile::sample: at t_s the braking arc has begun (z and vz are
+    // continuous there, az jumps from -(g - T_min/m) to T_max/m - g).
+    let v = rs();
+    let p = MinimumTime::new(&v, Descent::landing(2.0).unwrap()).unwrap();
+    let t_s = p.switch_time();
+    let (before, at) = (p.relative(t_s.next_down()), p.relative(t_s));
+    assert_eq!(before.az, -v.g, "free fall before t_s");
+    assert_eq!(at.az, v.accel_max() - v.g, "full thrust at t_s");
+    assert!((before.z - at.z).abs() < 1e-12 && (before.vz - at.vz).abs() < 1e-12);
+}
+
+/// The largest az of `p` over its descent, sampled every 0.1 ms.
+fn peak_az(p: &dyn Profile) -> f64 {
+    let n = (p.duration() / 1e-4) as usize;
+    (0..=n)
+        .map(|i| p.relative(p.duration() * i as f64 / n as f64).az)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn minimum_energy_is_refused_where_its_braking_needs_more_than_t_max() {
+    // A weak vehicle (T_max = 1.15 m g: 1.47 m/s^2 of braking) with the Rolling Spider's alpha.
+    // The false-zero curve's peak az falls as 1/sqrt(beta) (its shape depends on alpha only), so
+    // from the peak sampled at one beta, the beta whose peak is exactly the braking limit
+    // follows; 5 % either side of it must be accepted and refused.
+    let strong = rs();
+    let weak = Vehicle {
+        omega_max: (1.15 * strong.hover_thrust() / strong.thrust_at_omega(1.0)).sqrt(),
+        ..strong
+    };
+    let limit = weak.accel_max() - weak.g;
+    assert!((limit / weak.g - 0.15).abs() < 1e-9);
+    let d = Descent::landing(2.0).unwrap();
+    let edge = MinimumEnergy::new(&strong, d, None).unwrap();
+    let beta_at_limit = edge.beta().unwrap() * (peak_az(&edge) / limit).powi(2);
+    let e = MinimumEnergy::new(&weak, d, None).unwrap_err().to_string();
+    assert!(e.contains("above T_max"), "{e}");
+    let e = MinimumEnergy::new(&weak, d, Some(0.95 * beta_at_limit))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("above T_max"), "{e}");
+    let p = MinimumEnergy::new(&weak, d, Some(1.05 * beta_at_limit)).expect("within T_max");
+    assert!(
+        peak_az(&p) < limit && peak_az(&p) > 0.9 * limit,
+        "{} vs {limit}",
+        peak_az(&p)
+    );
+}
+
+#[test]
+fn minimum_energy_edge_leaves_room_for_the_minimum_thrust() {
+    // With omega_min > 0 the rotors cannot fall freely: beta* = (alpha D / (g - T_min/m))^2, and
+    // the profile at beta* starts at exactly the least thrust, T_min.
+    let v = Vehicle {
+        omega_min: 0.3 * rs().omega_max,
+        ..rs()
+    };
+    let d = Descent::landing(2.0).unwrap();
+    let p = MinimumEnergy::new(&v, d, None).unwrap();
+    let start = p.sample(0.0);
+    assert!(
+        (start.thrust_ff - v.thrust_min()).abs() < 1e-9 * v.thrust_min(),
+        "start thrust {} vs T_min {}",
+        start.thrust_ff,
+        v.thrust_min()
+    );
+    let free_fall_edge = landing::profiles::beta_star(&rs(), 2.0);
+    assert!(
+        p.beta().unwrap() > 1.1 * free_fall_edge,
+        "{:?} vs {free_fall_edge}",
+        p.beta()
+    );
+    let e = MinimumEnergy::new(&v, d, Some(0.99 * p.beta().unwrap())).unwrap_err();
+    assert!(e.to_string().contains("beta"), "{e}");
+}
+
+#[test]
+fn profile_kinds_have_the_fmu_enumerations_names() {
+    let names = [
+        "minimum_time",
+        "minimum_energy",
+        "velocity_penalized",
+        "velocity_penalized_paper",
+        "energy_optimal",
+    ];
+    for (kind, name) in ProfileKind::ALL.into_iter().zip(names) {
+        assert_eq!(kind.as_str(), name);
+        assert_eq!(kind.to_string(), name);
+        assert_eq!(name.parse::<ProfileKind>(), Ok(kind));
+        assert_eq!(name.replace('_', "-").parse::<ProfileKind>(), Ok(kind));
+    }
+    let e = "minimum".parse::<ProfileKind>().unwrap_err();
+    assert!(e.contains("'minimum'") && names.iter().all(|n| e.contains(n)), "{e}");
+}
+
+#[test]
+fn a_sample_at_t_start_is_the_descents_first_value() {
+    // Right-continuous: the hold of h_start ends at t_start, where the descent's own z, vz and
+    // az (and the feedforward m (az + g) that flies it) begin; free fall for minimum time.
+    let v = rs();
+    let d = Descent::new(2.0, 0.5, 1.0).unwrap();
+    for p in all(&v, d) {
+        let (at, first) = (p.sample(1.0), p.relative(0.0));
+        assert_eq!(
+            (at.z, at.vz, at.az),
+            (0.5 + first.z, first.vz, first.az),
+            "{}",
+            p.kind()
+        );
+        assert_eq!(at.thrust_ff, v.mass * (first.az + v.g), "{}", p.kind());
+        let before = p.sample(1.0f64.next_down());
+        assert_eq!((before.z, before.vz, before.az), (2.0, 0.0, 0.0), "{}", p.kind());
+    }
+    let p = MinimumTime::new(&v, d).unwrap();
+    assert_eq!(p.sample(1.0).thrust_ff, 0.0, "minimum time falls freely from t_start");
+}
+
+#[test]
+fn a_descent_longer_than_a_day_or_of_no_time_is_refused() {
+    let v = rs();
+    let d = Descent::landing(2.0).unwrap();
+    // The false-zero touchdown pi/psi grows as beta^(1/4): about 4.5 days at beta = 1e8.
+    let e = MinimumEnergy::new(&v, d, Some(1e8)).unwrap_err().to_string();
+    assert!(e.contains("would last") && e.contains("86400"), "{e}");
+    assert!(MinimumEnergy::new(&v, d, Some(1e5)).is_ok(), "about 15 hours");
+    let e = VelocityPenalized::new(&v, d, None, Some(1e5)).unwrap_err().to_string();
+    assert!(e.contains("would last"), "{e}");
+    assert!(VelocityPenalized::new(&v, d, None, Some(8e4)).is_ok());
+    // The smallest positive t_land: with beta = 1e-6 (k < 1) the duration k t / 2 x 2 / k
+    // underflows to 0 s, which is refused as such (the profile after it would be NaN).
+    let e = VelocityPenalized::new(&v, d, Some(1e-6), Some(f64::from_bits(1)))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("would last 0e0 s"), "{e}");
+}
+
+#[test]
+fn a_velocity_penalized_landing_too_short_names_the_limit_it_breaks() {
+    // With a large beta (1e-6) the profile is the cubic h (1 - 3 s^2 + 2 s^3), whose braking
+    // and falling peaks are both 6 h / t_f^2: above g (free fall, the lower limit) for
+    // t_f = 1 s, between T_max/m - g = 9.40 m/s^2 and g for 1.12 s, within both for 1.2 s.
+    let v = rs();
+    let d = Descent::landing(2.0).unwrap();
+    let with = |t: f64| VelocityPenalized::new(&v, d, Some(1e-6), Some(t));
+    let e = with(1.0).unwrap_err().to_string();
+    assert!(
+        e.contains("below the rotors' minimum") && e.contains("t_land = 1 s is too short"),
+        "{e}"
+    );
+    let e = with(1.12).unwrap_err().to_string();
+    assert!(
+        e.contains("above T_max") && e.contains("t_land = 1.12 s is too short"),
+        "{e}"
+    );
+    let p = with(1.2).expect("within the thrust range");
+    let peak = peak_az(&p);
+    assert!((peak - 12.0 / 1.44).abs() < 1e-3, "{peak}");
 }
