@@ -8,7 +8,9 @@ controller reads the reference and the measurement (the sensing estimate, or the
 the ideal loop) at t_k, its command reaching the plant at t_{k+1}. The controller is the
 AltitudeController FMU, or (controller="python") a Python transcription of eq 60 with
 derivative on the error, conditional-integration anti-windup and the output clamped
-(landing/src/control.rs). test_fmpy_loop.py checks that both reproduce `autotuner simulate`
+(landing/src/control.rs); `parrot=True` flies the Simulink Parrot model's law instead,
+thrust = P_z e + I_z int(e) - D_z vz + m g (hover feedforward, derivative on the measured
+velocity, shared/NOTES.md), with the open-loop reference. test_fmpy_loop.py checks that both reproduce `autotuner simulate`
 and `autotuner evaluate`; run this file as a script to time it against `autotuner bench` (the
 ratio in the README):
 
@@ -112,13 +114,15 @@ class Loop:
         self.omega_max = float(starts["omega_max"])
 
     def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
-            tail=2.0, dt=0.005, controller="fmu", record=True, reserve=None):
+            tail=2.0, dt=0.005, controller="fmu", record=True, reserve=None, parrot=False):
         """One run; returns (rows as `autotuner simulate` writes them, metrics). With
         `record=False` it reads per period only what the loop needs (plant z, vz, az; the
         estimate z_est, vz_est and the accelerometer), as the tuner's own loop does, and
         returns no rows. `reserve=None` flies the open-loop reference (planned for the loop's
         share of T_max); a reserve in (0, 1] the replanning guidance, fed the estimate, the
-        accelerometer and the command held over each step."""
+        accelerometer and the command held over each step. `parrot=True`: the Parrot model's
+        loop (hover feedforward, derivative on the measurement; the open-loop reference)."""
+        assert not (parrot and reserve is not None), "the Parrot model flies its reference as given"
         m, g = 0.068, 9.81
         hover = m * g
         margin = MARGIN if realistic else 1.0
@@ -157,8 +161,8 @@ class Loop:
             step_s = self.sensing.fmu.doStep
             sonar, z_seen, vz_seen, az_seen = read_s()
         if controller == "fmu":
-            self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic else 1, thrust_max=t_max,
-                                  sample_time=dt)
+            self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic and not parrot else 1,
+                                  derivative=2 if parrot else 1, thrust_max=t_max, sample_time=dt)
             put_c = self.controller.setter("z_ref", "vz_ref", "thrust_ff", "z", "vz")
             read_c = self.controller.getter("thrust_cmd")
             step_c = self.controller.fmu.doStep
@@ -198,14 +202,14 @@ class Loop:
                 put_s(*held)
                 step_s(t, dt)
                 sonar_next, z_next, vz_next, az_next = read_s()
-            ff = thrust_ff if realistic else hover
+            ff = thrust_ff if realistic and not parrot else hover
             if controller == "fmu":
                 put_c(z_ref, vz_ref, thrust_ff, z_seen, vz_seen)
                 step_c(t, dt)
                 u = read_c()[0]
             else:
                 e = z_ref - z_seen
-                base = ff + kp * e + kd * (vz_ref - vz_seen)
+                base = ff + kp * e + (-kd * vz_seen if parrot else kd * (vz_ref - vz_seen))
                 candidate = integral + e * dt
                 with_i = base + ki * candidate
                 if not ((with_i > t_max and ki * e > 0.0) or (with_i < 0.0 and ki * e < 0.0)):

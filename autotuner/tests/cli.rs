@@ -1301,3 +1301,90 @@ fn tune_robust_out_writes_the_validation_and_the_price_of_robustness() {
     assert!(svg.contains("price of robustness"), "{svg}");
     assert!(dir.join("reserve_tradeoff.json").is_file());
 }
+
+/// (P_z, I_z, D_z, cost, table2_cost) of `profile` in a `gains_parrot.m`.
+fn parrot_row(m: &str, profile: &str) -> [f64; 5] {
+    let line = m
+        .lines()
+        .find_map(|l| l.strip_prefix(&format!("autotuner_gains.{profile} = struct(")))
+        .unwrap_or_else(|| panic!("{profile} in {m}"));
+    let fields: Vec<&str> = line.trim_end_matches(");").split(", ").collect();
+    let value = |name: &str| -> f64 {
+        let i = fields
+            .iter()
+            .position(|f| *f == format!("'{name}'"))
+            .unwrap_or_else(|| panic!("{name} in {line}"));
+        fields[i + 1]
+            .parse()
+            .unwrap_or_else(|e| panic!("{name} in {line}: {e}"))
+    };
+    ["P_z", "I_z", "D_z", "cost", "table2_cost"].map(value)
+}
+
+#[test]
+fn gains_parrot_m_is_tuned_in_the_parrot_loop_and_flies_its_cost_there() {
+    let root = scratch();
+    let dir = root.path().join("parrot");
+    let r = run(&[
+        "tune",
+        "--backend",
+        "native",
+        "--profile",
+        "velocity_penalized",
+        "--starts",
+        "2",
+        "--heatmap-grid",
+        "0",
+        "--out",
+        utf8(&dir),
+    ]);
+    assert_ok(&r);
+    assert!(
+        r.stdout
+            .contains("gains_parrot.m, tuned in the Parrot model's loop: thrust = m g + Kp e + Ki int(e) - Kd vz"),
+        "{}",
+        r.stdout
+    );
+    let m = fs::read_to_string(dir.join("gains_parrot.m")).expect("gains_parrot.m");
+    let [p, i, d, cost, table2] = parrot_row(&m, "velocity_penalized");
+    let flown = |kp: f64, kd: f64, ki: f64| -> f64 {
+        let (kp, kd, ki) = (format!("{kp:?}"), format!("{kd:?}"), format!("{ki:?}"));
+        let r = run(&[
+            "evaluate",
+            "--backend",
+            "native",
+            "--profile",
+            "velocity_penalized",
+            "--kp",
+            &kp,
+            "--kd",
+            &kd,
+            "--ki",
+            &ki,
+            "--feedforward",
+            "hover",
+            "--derivative",
+            "measurement",
+            "--guidance",
+            "open-loop",
+            "--json",
+        ]);
+        assert_ok(&r);
+        json_of(&r.stdout)[0]["evaluation"]["cost"].as_f64().expect("cost")
+    };
+    // Flown back in the model's structure, the file's gains cost what it says, to the bit.
+    assert_eq!(flown(p, d, i).to_bits(), cost.to_bits(), "{m}");
+    assert_eq!(flown(4.424, 0.259, 0.01).to_bits(), table2.to_bits(), "{m}");
+    assert!(cost <= table2, "tuned {cost} vs Table 2 {table2} in the Parrot loop");
+    // The default loop's gains (gains.json) mean something else there.
+    let json = json_of(&fs::read_to_string(dir.join("gains.json")).expect("gains.json"));
+    let (_, kp, kd, ki) = gains_of(&json)[0].clone();
+    assert!((kp, kd) != (p, d), "two loops, two tunes");
+    assert!(flown(kp, kd, ki) > cost, "default-loop gains flown in the Parrot loop");
+    assert!(
+        fs::read_to_string(dir.join("gains.h"))
+            .expect("gains.h")
+            .contains("thrust = m (az_ref + g) + Kp e + Ki int(e) + Kd (vz_ref - vz)"),
+        "gains.h states its own loop"
+    );
+}

@@ -12,7 +12,7 @@ use autotuner::export::{self, GainTable};
 use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
-use autotuner::scenario::{GuidanceMode, InitialInputs, Scenario};
+use autotuner::scenario::{GuidanceMode, InitialInputs, LoopStructure, Scenario};
 use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
 use autotuner::tune::{self, Bounds, Interval, Tick, TuneOptions};
@@ -443,6 +443,34 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         }
     }
     if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
+        // gains_parrot.m: the gains of the Simulink Parrot model's own loop (hover feedforward,
+        // derivative on the measurement, the reference as given), tuned in it (robustly with
+        // --robust), unless that is the loop just tuned.
+        let parrot = if base.structure() == LoopStructure::PARROT {
+            table.clone()
+        } else {
+            let parrot_base = base.with_structure(LoopStructure::PARROT);
+            let parrot = match &robust {
+                None => tune::tune_profiles_with(&parrot_base, &kinds, &backend, &opts, watched("Parrot loop")),
+                Some((set, aggregate)) => tune::tune_profiles_over(
+                    &parrot_base,
+                    &kinds,
+                    &opts,
+                    |s| over(s, set, *aggregate),
+                    watched("Parrot loop, robust"),
+                ),
+            }
+            .map_err(fail)?;
+            if !a.json {
+                println!();
+                println!(
+                    "gains_parrot.m, tuned in the Parrot model's loop: {}",
+                    LoopStructure::PARROT.law()
+                );
+                print!("{}", format_table(&parrot));
+            }
+            parrot
+        };
         let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
         let grid = a.heatmap_grid;
         let mut extra = Vec::new();
@@ -480,7 +508,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             });
             extra.push(("validation.json".into(), json(&doc)?.into_bytes()));
         }
-        let written = export::write_all(dir, &table, extra).map_err(fail)?;
+        let written = export::write_all(dir, &table, &parrot, extra).map_err(fail)?;
         for w in &written.warnings {
             eprintln!("warning: {w}");
         }

@@ -14,7 +14,7 @@
 //! exact, instantaneous measurements and the whole thrust range.
 
 use crate::error::{check_range, Error, Result};
-use landing::control::{ControllerOptions, Gains, Pid};
+use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains, Pid};
 use landing::guidance::{Guidance, GuidanceConfig};
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -82,6 +82,48 @@ impl GuidanceMode {
             GuidanceMode::OpenLoop => "open-loop",
             GuidanceMode::Replan => "replan",
         }
+    }
+}
+
+/// The structure of the loop a gain set was tuned in (what the gains mean): where the
+/// derivative acts, which feedforward the controller adds, and what the reference flies. A
+/// firmware file is only right for the structure its target runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct LoopStructure {
+    /// Where the derivative acts.
+    pub derivative: DerivativeOn,
+    /// The thrust feedforward.
+    pub feedforward: Feedforward,
+    /// What the reference flies.
+    pub guidance: GuidanceMode,
+}
+
+impl LoopStructure {
+    /// The Simulink Parrot Minidrone model's altitude loop (`shared/NOTES.md`, "The Simulink
+    /// Parrot model's altitude loop"): thrust = P_z e - D_z vz + m g with the paper's I_z int(e)
+    /// added (eq 60), the derivative on the measured velocity, hover feedforward, and the
+    /// reference signal the model is given, not replanned in flight.
+    pub const PARROT: LoopStructure = LoopStructure {
+        derivative: DerivativeOn::Measurement,
+        feedforward: Feedforward::Hover,
+        guidance: GuidanceMode::OpenLoop,
+    };
+
+    /// The control law in one line: thrust [N] from e = z_ref - z [m], its integral and vz [m/s].
+    pub fn law(&self) -> String {
+        let ff = match self.feedforward {
+            Feedforward::Hover => "m g",
+            Feedforward::Reference => "m (az_ref + g)",
+        };
+        let d = match self.derivative {
+            DerivativeOn::Error => "+ Kd (vz_ref - vz)",
+            DerivativeOn::Measurement => "- Kd vz",
+        };
+        let reference = match self.guidance {
+            GuidanceMode::OpenLoop => "the profile planned once for the nominal vehicle (open loop)",
+            GuidanceMode::Replan => "replanned every period from the estimate (landing::guidance)",
+        };
+        format!("thrust = {ff} + Kp e + Ki int(e) {d}, e = z_ref - z; reference: {reference}")
     }
 }
 
@@ -264,6 +306,29 @@ impl Scenario {
             initial_inputs: InitialInputs::Outputs,
             guidance: GuidanceMode::OpenLoop,
             thrust_reserve: None,
+        }
+    }
+
+    /// The structure of this scenario's loop.
+    pub fn structure(&self) -> LoopStructure {
+        LoopStructure {
+            derivative: self.controller.derivative,
+            feedforward: self.controller.feedforward,
+            guidance: self.guidance,
+        }
+    }
+
+    /// This scenario with its loop in `structure` (the rest, sensing and vehicle included,
+    /// unchanged; an open-loop reference keeps `thrust_reserve`, which it then plans with).
+    pub fn with_structure(&self, structure: LoopStructure) -> Scenario {
+        Scenario {
+            controller: ControllerOptions {
+                derivative: structure.derivative,
+                feedforward: structure.feedforward,
+                ..self.controller
+            },
+            guidance: structure.guidance,
+            ..self.clone()
         }
     }
 

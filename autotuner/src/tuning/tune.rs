@@ -617,6 +617,7 @@ pub fn tune_profiles_over(
             fmus: Vec::new(),
         }),
         base.vehicle.mass,
+        base.structure(),
         rows,
     ))
 }
