@@ -50,6 +50,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import zipfile
 
 import pytest
 
@@ -251,3 +252,26 @@ def test_notes_say_what_the_plant_lacks(cli, plants):
     p = ok(autotuner(cli, "simulate", "--kp", "1", "--kd", "0.3", "--fmu-dir", fmu_dir() / "2.0",
                      "--plant-fmu", fmu_dir() / "3.0" / "QuadrotorPlant.fmu", "--csv", os.devnull, python=False))
     assert "note:" not in p.stderr, p.stderr
+
+
+def test_the_ssp_package_of_a_plant_without_energy_names_only_its_variables(cli, plants, tmp_path):
+    """`autotuner ssp --plant-fmu` with VerticalPlant (no `energy` output): the package passes
+    the SSP 1.0 schema (fmpy's read_ssd validates against it), and every connector of every
+    component names a variable of the FMU the package carries for it."""
+    from fmpy import read_model_description
+    from fmpy.ssp.ssd import read_ssd
+
+    out = tmp_path / "own.ssp"
+    ok(autotuner(cli, "ssp", "--fmu-dir", fmu_dir() / "2.0", "--plant-fmu", plants["plant"], "--profile",
+                 "minimum_energy", "--kp", "1.67", "--kd", "0.22", "--out", out))
+    ssd = read_ssd(str(out))
+    extracted = tmp_path / "own"
+    with zipfile.ZipFile(out) as z:
+        z.extractall(extracted)
+    for component in ssd.system.elements:
+        md = read_model_description(str(extracted / component.source))
+        declared = {v.name for v in md.modelVariables}
+        names = [c.name for c in component.connectors]
+        assert set(names) <= declared, f"{component.name}: {set(names) - declared} are no variables"
+        if component.name == "plant":
+            assert "energy" not in names and {"thrust_cmd", "z", "vz", "az", "thrust"} <= set(names)

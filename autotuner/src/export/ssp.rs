@@ -189,7 +189,8 @@ fn parameter_set(out: &mut String, set_name: &str, values: &[Assignment]) {
 }
 
 /// `SystemStructure.ssd` for `s` with `gains` (the scenario's first noise seed), the profile
-/// lasting `duration` [s], with the plant's start values of the variables `plant_has` names.
+/// lasting `duration` [s], with the plant's connectors and start values of the variables
+/// `plant_has` names.
 /// Errors for a loop SSP connections cannot express (the ideal loop's `measurement_delay` > 0).
 pub fn system_structure(
     s: &Scenario,
@@ -251,7 +252,10 @@ pub fn system_structure(
             c.name, c.file
         );
         out.push_str("        <ssd:Connectors>\n");
-        for (n, kind, unit) in c.connectors {
+        // A plant that is not ours has only the outputs it declares (thrust and energy are
+        // optional, and connected to nothing): a connector must name a variable of its FMU.
+        let has = |n: &str| c.name != PLANT.name || plant_has(n);
+        for (n, kind, unit) in c.connectors.iter().filter(|(n, _, _)| has(n)) {
             let _ = writeln!(
                 out,
                 "          <ssd:Connector name=\"{n}\" kind=\"{kind}\"><ssc:Real unit=\"{}\"/></ssd:Connector>",
@@ -461,6 +465,28 @@ mod tests {
             .expect("experiment");
         let stop: f64 = e.attribute("stopTime").expect("stop").parse().expect("number");
         assert_eq!(stop, crate::sim::step_count(&s, duration) as f64 * s.dt);
+    }
+
+    #[test]
+    fn a_plant_without_the_optional_outputs_gets_no_connectors_for_them() {
+        let s = Scenario::paper(ProfileKind::MinimumEnergy);
+        let duration = s.build_profile().expect("profile").duration();
+        let lacks = |n: &str| n != "thrust" && n != "energy";
+        let xml = system_structure(&s, &Gains::pd(0.853, 0.374), duration, lacks).expect("ssd");
+        let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
+        let connectors = |element: &str| -> Vec<String> {
+            doc.descendants()
+                .find(|n| n.has_tag_name((SSD, "Component")) && n.attribute("name") == Some(element))
+                .expect("component")
+                .descendants()
+                .filter(|n| n.has_tag_name((SSD, "Connector")))
+                .map(|n| n.attribute("name").expect("name").to_string())
+                .collect()
+        };
+        assert_eq!(connectors("plant"), ["thrust_cmd", "z", "vz", "az"]);
+        // The other components keep theirs (the controller's thrust_cmd output included).
+        assert!(connectors("controller").contains(&"thrust_cmd".to_string()));
+        assert_eq!(connectors("sensing").len(), SENSING.connectors.len());
     }
 
     #[test]
