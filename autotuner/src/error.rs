@@ -20,7 +20,7 @@ pub enum Error {
     /// A closed-loop run failed part-way.
     #[error("simulation failed at t = {t} s: {reason}")]
     Simulation {
-        /// Simulation time of the failure [s].
+        /// Simulation time of the failure \[s\].
         t: f64,
         /// What went wrong.
         reason: String,

@@ -99,7 +99,7 @@ fn assert_ok(r: &Run) {
     assert_eq!(r.code, 0, "exit code {}; stderr:\n{}", r.code, r.stderr);
 }
 
-/// Opens the PNG at `path`: it decodes, is `size` [px] and not blank (many colours, more than
+/// Opens the PNG at `path`: it decodes, is `size` \[px\] and not blank (many colours, more than
 /// 2 % of its pixels off the white background).
 #[track_caller]
 fn assert_png(path: &Path, size: (u32, u32)) {
@@ -127,7 +127,7 @@ fn assert_svg(path: &Path) -> String {
     text
 }
 
-/// The size of `tune --out`'s Figure 13 and cost map PNGs [px].
+/// The size of `tune --out`'s Figure 13 and cost map PNGs \[px\].
 const FIGURE13_PX: (u32, u32) = (1000, 1080);
 const COST_MAP_PX: (u32, u32) = (1000, 760);
 

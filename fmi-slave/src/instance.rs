@@ -185,7 +185,7 @@ impl<M: Model> Tag<M> {
 const FREED_TAG: u64 = u64::from_le_bytes(*b"FREEDFMI") | 2;
 
 /// One FMU instance. `#[repr(C)]` so that `tag` is the first word: the entry points read it
-/// through the raw pointer before they form any reference (see [`instance_mut`]).
+/// through the raw pointer before they form any reference (see `instance_mut`).
 #[repr(C)]
 pub struct Instance<M: Model> {
     tag: u64,
@@ -433,7 +433,7 @@ fn check_value(var: &Variable, value: Value) -> Outcome {
     }
 }
 
-/// The failure [`check_value`] answers for a value it does not accept (Ok if there is none).
+/// The failure `check_value` answers for a value it does not accept (Ok if there is none).
 #[cold]
 fn refuse_value(var: &Variable, value: Value) -> Outcome {
     let x = match value {
@@ -820,7 +820,7 @@ impl<M: Model> Instance<M> {
 
     /// Parses bytes written by [`Instance::serialize`]; every field is validated, and so is
     /// every variable of the model they make: each value must be one a set could have stored
-    /// (finite, in range; see [`check_value`]), whatever the bytes said.
+    /// (finite, in range; see `check_value`), whatever the bytes said.
     pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, StateError> {
         let bad = |m: &str| StateError(format!("serialized state: {m}"));
         let mut r = StateReader::new(bytes);
@@ -950,7 +950,7 @@ unsafe fn instance_mut<'a, M: Model>(ptr: *mut c_void) -> Option<&'a mut Instanc
     Some(unsafe { &mut *ptr.cast::<Instance<M>>() })
 }
 
-/// The dispatcher: checks the instance pointer (see [`instance_mut`]), the API, the state
+/// The dispatcher: checks the instance pointer (see `instance_mut`), the API, the state
 /// machine, runs `body` inside `catch_unwind`, logs failures and moves to the error state.
 /// A pointer that is not a live instance of `M` gives Error with nothing logged (there is no
 /// trustworthy logger to report through).
@@ -1054,7 +1054,7 @@ impl<M: Model> Instance<M> {
 }
 
 /// freeInstance: frees the FMU states the instance still holds, clears the tag and drops the
-/// instance. NULL, and a pointer that is not a live instance of `M` (see [`instance_mut`]),
+/// instance. NULL, and a pointer that is not a live instance of `M` (see `instance_mut`),
 /// are ignored. A panic while dropping is swallowed.
 ///
 /// # Safety

@@ -50,17 +50,17 @@ pub static FEEDFORWARD: EnumerationType = EnumerationType {
 
 /// Value references.
 pub mod vr {
-    /// Altitude reference [m] (input).
+    /// Altitude reference \[m\] (input).
     pub const Z_REF: u32 = 1;
     /// Velocity reference [m/s] (input).
     pub const VZ_REF: u32 = 2;
-    /// Feedforward thrust [N] (input).
+    /// Feedforward thrust \[N\] (input).
     pub const THRUST_FF: u32 = 3;
-    /// Measured altitude [m] (input).
+    /// Measured altitude \[m\] (input).
     pub const Z: u32 = 4;
     /// Measured vertical velocity [m/s] (input).
     pub const VZ: u32 = 5;
-    /// Thrust command [N] (output).
+    /// Thrust command \[N\] (output).
     pub const THRUST_CMD: u32 = 6;
     /// Proportional gain [N/m].
     pub const KP: u32 = 20;
@@ -74,9 +74,9 @@ pub mod vr {
     pub const FEEDFORWARD: u32 = 24;
     /// Conditional integration while saturated.
     pub const ANTI_WINDUP: u32 = 25;
-    /// Upper thrust limit [N].
+    /// Upper thrust limit \[N\].
     pub const THRUST_MAX: u32 = 26;
-    /// Controller period [s].
+    /// Controller period \[s\].
     pub const SAMPLE_TIME: u32 = 27;
 }
 
@@ -164,7 +164,7 @@ const TABLE: [Variable; 17] = [
 struct Settings {
     gains: Gains,
     options: ControllerOptions,
-    /// Mass [kg] and gravity [m/s2]: the hover thrust m g.
+    /// Mass \[kg\] and gravity [m/s2]: the hover thrust m g.
     mass: f64,
     g: f64,
     thrust_max: f64,
@@ -188,7 +188,7 @@ impl Settings {
 #[derive(Debug, Clone)]
 pub struct AltitudeController {
     settings: Settings,
-    /// z_ref [m], vz_ref [m/s], thrust_ff [N], z [m], vz [m/s].
+    /// z_ref \[m\], vz_ref [m/s], thrust_ff \[N\], z \[m\], vz [m/s].
     input: [f64; 5],
     pid: Pid,
     thrust_cmd: f64,

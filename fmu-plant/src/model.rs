@@ -9,31 +9,31 @@ use landing::{Plant, PlantOutput, PlantState, Vehicle};
 
 /// Value references.
 pub mod vr {
-    /// Commanded total thrust [N] (input).
+    /// Commanded total thrust \[N\] (input).
     pub const THRUST_CMD: u32 = 1;
-    /// Altitude [m].
+    /// Altitude \[m\].
     pub const Z: u32 = 2;
     /// Vertical velocity [m/s].
     pub const VZ: u32 = 3;
     /// Vertical acceleration [m/s2].
     pub const AZ: u32 = 4;
-    /// Actual thrust [N].
+    /// Actual thrust \[N\].
     pub const THRUST: u32 = 5;
     /// Rotor speed [rad/s].
     pub const OMEGA: u32 = 6;
-    /// Rotor power [W].
+    /// Rotor power \[W\].
     pub const POWER: u32 = 7;
-    /// Energy [J].
+    /// Energy \[J\].
     pub const ENERGY: u32 = 8;
     /// Resting on the ground.
     pub const ON_GROUND: u32 = 9;
     /// Speed at the last touchdown [m/s].
     pub const TOUCHDOWN_SPEED: u32 = 10;
-    /// Initial altitude [m].
+    /// Initial altitude \[m\].
     pub const Z0: u32 = 20;
     /// Initial velocity [m/s].
     pub const VZ0: u32 = 21;
-    /// Largest thrust [N] (calculated).
+    /// Largest thrust \[N\] (calculated).
     pub const T_MAX: u32 = 30;
 }
 

@@ -69,41 +69,41 @@ pub static PROFILE: EnumerationType = EnumerationType {
 
 /// Value references.
 pub mod vr {
-    /// Altitude reference [m].
+    /// Altitude reference \[m\].
     pub const Z_REF: u32 = 1;
     /// Velocity reference [m/s].
     pub const VZ_REF: u32 = 2;
     /// Acceleration reference [m/s2].
     pub const AZ_REF: u32 = 3;
-    /// Feedforward thrust m (az + g) [N].
+    /// Feedforward thrust m (az + g) \[N\].
     pub const THRUST_FF: u32 = 4;
     /// The descent is over.
     pub const LANDED: u32 = 5;
-    /// Estimated altitude [m] (input, replan).
+    /// Estimated altitude \[m\] (input, replan).
     pub const Z_EST: u32 = 6;
     /// Estimated vertical velocity [m/s] (input, replan).
     pub const VZ_EST: u32 = 7;
     /// Measured vertical acceleration [m/s2] (input, replan).
     pub const AZ_MEAS: u32 = 8;
-    /// The applied thrust command [N] (input, replan).
+    /// The applied thrust command \[N\] (input, replan).
     pub const THRUST_CMD: u32 = 9;
-    /// The learned hover thrust [N].
+    /// The learned hover thrust \[N\].
     pub const HOVER_THRUST: u32 = 10;
-    /// The learned thrust ceiling [N].
+    /// The learned thrust ceiling \[N\].
     pub const THRUST_CEILING: u32 = 11;
     /// No landing is possible with the estimated thrust (replan).
     pub const INFEASIBLE: u32 = 12;
     /// The profile (enumeration).
     pub const PROFILE: u32 = 20;
-    /// Start altitude [m].
+    /// Start altitude \[m\].
     pub const H_START: u32 = 21;
-    /// End altitude [m].
+    /// End altitude \[m\].
     pub const H_END: u32 = 22;
-    /// Start of the descent [s].
+    /// Start of the descent \[s\].
     pub const T_START: u32 = 23;
     /// Weight beta (0: the profile's default).
     pub const BETA: u32 = 24;
-    /// Landing duration [s] (0: the profile's optimum).
+    /// Landing duration \[s\] (0: the profile's optimum).
     pub const T_LAND: u32 = 25;
     /// Largest touchdown speed [m/s] (energy_optimal only; 0: at rest).
     pub const V_TOUCHDOWN: u32 = 26;
@@ -111,15 +111,15 @@ pub mod vr {
     pub const GUIDANCE: u32 = 27;
     /// Share of the estimated thrust a replanned profile uses (0: the profile's default).
     pub const THRUST_RESERVE: u32 = 28;
-    /// The most the altitude loop may command [N] (0: 92 % of T_max).
+    /// The most the altitude loop may command \[N\] (0: 92 % of T_max).
     pub const THRUST_MAX: u32 = 29;
-    /// The estimate's delay [periods].
+    /// The estimate's delay \[periods\].
     pub const DELAY: u32 = 32;
     /// Accelerometer noise per sample [m/s2].
     pub const ACCEL_NOISE: u32 = 33;
-    /// The slowest motor lag the ceiling learner allows for [s].
+    /// The slowest motor lag the ceiling learner allows for \[s\].
     pub const TAU_MAX: u32 = 34;
-    /// Descent duration [s] (calculated).
+    /// Descent duration \[s\] (calculated).
     pub const DURATION: u32 = 30;
     /// The beta in use (calculated).
     pub const BETA_USED: u32 = 31;

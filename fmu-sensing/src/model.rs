@@ -17,35 +17,35 @@ use landing::{Sensing, SensingOutput, SensorConfig};
 
 /// Value references.
 pub mod vr {
-    /// True altitude [m] (input).
+    /// True altitude \[m\] (input).
     pub const Z: u32 = 1;
     /// True vertical velocity [m/s] (input).
     pub const VZ: u32 = 2;
     /// True vertical acceleration [m/s2] (input).
     pub const AZ: u32 = 3;
-    /// Delayed sonar reading [m].
+    /// Delayed sonar reading \[m\].
     pub const Z_SONAR: u32 = 4;
     /// Delayed accelerometer reading [m/s2].
     pub const AZ_IMU: u32 = 5;
-    /// Estimated altitude [m].
+    /// Estimated altitude \[m\].
     pub const Z_EST: u32 = 6;
     /// Estimated vertical velocity [m/s].
     pub const VZ_EST: u32 = 7;
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub const SAMPLE_TIME: u32 = 20;
-    /// Sonar noise standard deviation [m].
+    /// Sonar noise standard deviation \[m\].
     pub const SONAR_NOISE: u32 = 21;
-    /// Lowest sonar reading [m].
+    /// Lowest sonar reading \[m\].
     pub const SONAR_MIN: u32 = 22;
     /// Accelerometer noise standard deviation per sample [m/s2].
     pub const ACCEL_NOISE: u32 = 23;
-    /// Sensor delay [samples].
+    /// Sensor delay \[samples\].
     pub const DELAY: u32 = 24;
     /// Kalman process noise Q.
     pub const KF_Q: u32 = 25;
     /// Kalman measurement noise R.
     pub const KF_R: u32 = 26;
-    /// Outlier gate [m].
+    /// Outlier gate \[m\].
     pub const OUTLIER_MAX: u32 = 27;
     /// Noise seed.
     pub const SEED: u32 = 28;
@@ -144,7 +144,7 @@ const TABLE: [Variable; 18] = [
 #[derive(Debug, Clone)]
 pub struct AltitudeSensing {
     config: SensorConfig,
-    /// Inputs z [m], vz [m/s], az [m/s2].
+    /// Inputs z \[m\], vz [m/s], az [m/s2].
     input: [f64; 3],
     chain: Sensing,
 }

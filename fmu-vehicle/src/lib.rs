@@ -13,7 +13,7 @@ use landing::Vehicle;
 
 /// Value references of the vehicle parameters.
 pub mod vr {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub const M: u32 = 100;
     /// Gravity [m/s2].
     pub const G: u32 = 101;
@@ -23,7 +23,7 @@ pub mod vr {
     pub const CQ: u32 = 103;
     /// Air density [kg/m3].
     pub const RHO: u32 = 104;
-    /// Propeller radius [m].
+    /// Propeller radius \[m\].
     pub const R: u32 = 105;
     /// Largest rotor speed [rad/s].
     pub const OMEGA_MAX: u32 = 106;
@@ -33,7 +33,7 @@ pub mod vr {
     pub const N_ROTORS: u32 = 108;
     /// Drive efficiency.
     pub const ETA: u32 = 109;
-    /// Motor time constant [s].
+    /// Motor time constant \[s\].
     pub const TAU_MOTOR: u32 = 110;
 }
 

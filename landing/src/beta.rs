@@ -57,11 +57,11 @@ impl Family {
 pub struct Grid {
     /// Candidate betas (printed: linspace(0, beta_max, 4000)).
     pub betas: Vec<f64>,
-    /// Altitudes [m] (printed: 0.5:0.05:5).
+    /// Altitudes \[m\] (printed: 0.5:0.05:5).
     pub heights: Vec<f64>,
-    /// Sampling period Ts [s].
+    /// Sampling period Ts \[s\].
     pub ts: f64,
-    /// Horizon Tsim [s] (printed: 5).
+    /// Horizon Tsim \[s\] (printed: 5).
     pub tsim: f64,
 }
 
@@ -75,7 +75,7 @@ pub fn linspace(a: f64, b: f64, n: usize) -> Vec<f64> {
 }
 
 impl Grid {
-    /// The printed grid for `family`, sampled at `ts` [s].
+    /// The printed grid for `family`, sampled at `ts` \[s\].
     pub fn printed(family: Family, ts: f64) -> Result<Self> {
         Self::new(linspace(0.0, family.beta_max(), 4000), printed_heights(), ts, 5.0)
     }
@@ -116,7 +116,7 @@ pub fn printed_heights() -> Vec<f64> {
 /// A1's result for one altitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pick {
-    /// Altitude h [m].
+    /// Altitude h \[m\].
     pub h: f64,
     /// The beta of least cost, `None` when every candidate needed negative thrust.
     pub beta: Option<f64>,

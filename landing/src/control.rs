@@ -1,6 +1,6 @@
 //! The discrete altitude PID of eq 60 with a thrust feedforward.
 //!
-//! Every controller period `dt` [s] it computes the total thrust command [N]
+//! Every controller period `dt` \[s\] it computes the total thrust command \[N\]
 //!
 //! ```text
 //! thrust = ff + Kp e + Ki I + Kd de,     e = z_ref - z,   I = sum of e dt
@@ -13,14 +13,14 @@
 //!   ([`DerivativeOn::Measurement`], the Simulink form `thrust = P_z (z_ref - z) - D_z vz + m g`,
 //!   which does not kick on reference steps);
 //! - the integral is the backward-Euler sum `I_k = I_{k-1} + e_k dt` (the paper's K_I = 0.01);
-//! - the output is clamped to `[0, T_max]` [N] (T_max = n K_a omega_max^2, eq 14).
+//! - the output is clamped to `[0, T_max]` \[N\] (T_max = n K_a omega_max^2, eq 14).
 //!
 //! Anti-windup is **conditional integration** (clamping): a period's `e dt` is not added to the
 //! integral when the output with it would saturate and the new term pushes further into the
 //! same limit. The integral therefore changes only while the loop is linear or being pulled
 //! back out of saturation. ([`ControllerOptions::anti_windup`] = false disables it, for tests.)
 //!
-//! Units: e [m], de [m/s], thrust [N]; so Kp [N/m], Ki [N/(m s)], Kd [N s/m].
+//! Units: e \[m\], de [m/s], thrust \[N\]; so Kp [N/m], Ki [N/(m s)], Kd [N s/m].
 
 use crate::error::{check_above, Error, Result};
 
@@ -109,11 +109,11 @@ impl Default for ControllerOptions {
 /// The reference at one controller instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Reference {
-    /// z_ref [m].
+    /// z_ref \[m\].
     pub z: f64,
     /// vz_ref [m/s].
     pub vz: f64,
-    /// m (az_ref + g) [N].
+    /// m (az_ref + g) \[N\].
     pub thrust_ff: f64,
 }
 
@@ -140,8 +140,8 @@ pub struct Pid {
 }
 
 impl Pid {
-    /// A controller with period `dt` [s], hover thrust `hover` = m g [N] and upper limit
-    /// `t_max` [N] (> hover).
+    /// A controller with period `dt` \[s\], hover thrust `hover` = m g \[N\] and upper limit
+    /// `t_max` \[N\] (> hover).
     pub fn new(gains: Gains, options: ControllerOptions, dt: f64, hover: f64, t_max: f64) -> Result<Self> {
         gains.validate()?;
         check_above("dt", dt, 0.0, false, "s")?;
@@ -187,8 +187,8 @@ impl Pid {
         Ok(())
     }
 
-    /// One period: the thrust command [N] in `[0, T_max]` for reference `r` and measured
-    /// altitude `z` [m] and velocity `vz` [m/s]. A non-finite input gives a non-finite output
+    /// One period: the thrust command \[N\] in `[0, T_max]` for reference `r` and measured
+    /// altitude `z` \[m\] and velocity `vz` [m/s]. A non-finite input gives a non-finite output
     /// (the plant refuses it and the run fails cleanly).
     #[inline]
     pub fn update(&mut self, r: &Reference, z: f64, vz: f64) -> f64 {

@@ -8,8 +8,8 @@ use crate::profiles::Profile;
 /// Table 1's landing threshold: the landing is over once z - h_end < 0.01 m.
 pub const LANDING_THRESHOLD: f64 = 0.01;
 
-/// Time [s] after the start of the descent at which the height above `h_end` first drops below
-/// `threshold` [m], located by bisection to machine precision. The profiles descend
+/// Time \[s\] after the start of the descent at which the height above `h_end` first drops below
+/// `threshold` \[m\], located by bisection to machine precision. The profiles descend
 /// monotonically until they land, so the crossing is unique.
 pub fn landing_time(profile: &dyn Profile, threshold: f64) -> Result<f64> {
     let h = profile.descent().height();
@@ -30,7 +30,7 @@ pub fn landing_time(profile: &dyn Profile, threshold: f64) -> Result<f64> {
     }
 }
 
-/// The smallest height above `h_end` [m] over the descent's first `window` seconds, from the
+/// The smallest height above `h_end` \[m\] over the descent's first `window` seconds, from the
 /// samples k `ts` and the window's end (the paper's "minimal altitude"; Table 1's eq 58 value
 /// is the height at the end of a 4 s window).
 pub fn minimal_altitude(profile: &dyn Profile, ts: f64, window: f64) -> Result<f64> {
@@ -46,7 +46,7 @@ pub fn minimal_altitude(profile: &dyn Profile, ts: f64, window: f64) -> Result<f
     Ok(sampled.fold(profile.relative(end).z, f64::min))
 }
 
-/// Energy [J] drawn by the rotors when the plant flies the profile's feedforward thrust
+/// Energy \[J\] drawn by the rotors when the plant flies the profile's feedforward thrust
 /// open-loop over the first `span` seconds of the descent, in steps of `dt` with the thrust of
 /// each step's midpoint (error O(dt^2)).
 pub fn open_loop_energy(profile: &dyn Profile, span: f64, dt: f64) -> Result<f64> {

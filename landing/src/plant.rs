@@ -21,40 +21,40 @@ use crate::vehicle::Vehicle;
 /// The integrated state of the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantState {
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub t: f64,
-    /// Altitude above ground z [m] (x2 of eq 22).
+    /// Altitude above ground z \[m\] (x2 of eq 22).
     pub z: f64,
     /// Vertical velocity vz [m/s], up positive (x1 of eq 21).
     pub vz: f64,
     /// Actual rotor speed omega [rad/s].
     pub omega: f64,
-    /// Energy drawn by the rotors since the start [J].
+    /// Energy drawn by the rotors since the start \[J\].
     pub energy: f64,
     /// Resting on the ground.
     pub on_ground: bool,
     /// Speed [m/s] (>= 0) at the last touchdown, 0 before any.
     pub touchdown_speed: f64,
-    /// Time [s] of the last touchdown, if any.
+    /// Time \[s\] of the last touchdown, if any.
     pub touchdown_time: Option<f64>,
 }
 
 /// What the plant reports after a step (all at the end of the step).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantOutput {
-    /// Altitude z [m].
+    /// Altitude z \[m\].
     pub z: f64,
     /// Vertical velocity vz [m/s].
     pub vz: f64,
     /// Vertical acceleration az [m/s^2] (0 while resting on the ground).
     pub az: f64,
-    /// Actual total thrust [N].
+    /// Actual total thrust \[N\].
     pub thrust: f64,
     /// Rotor speed [rad/s].
     pub omega: f64,
-    /// Rotor power [W].
+    /// Rotor power \[W\].
     pub power: f64,
-    /// Energy since the start [J].
+    /// Energy since the start \[J\].
     pub energy: f64,
     /// Resting on the ground.
     pub on_ground: bool,
@@ -279,7 +279,7 @@ fn bisect_last_positive(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64
 }
 
 impl Plant {
-    /// A plant at altitude `z0` [m] (>= 0) with velocity `vz0` [m/s], rotors at hover speed.
+    /// A plant at altitude `z0` \[m\] (>= 0) with velocity `vz0` [m/s], rotors at hover speed.
     /// At `z0 = 0` with `vz0 <= 0` it starts resting on the ground.
     pub fn new(vehicle: Vehicle, z0: f64, vz0: f64) -> Result<Self> {
         vehicle.validate()?;
@@ -346,7 +346,7 @@ impl Plant {
         &self.state
     }
 
-    /// The rotor-speed command [rad/s] that thrust `thrust_cmd` [N] saturates to.
+    /// The rotor-speed command [rad/s] that thrust `thrust_cmd` \[N\] saturates to.
     #[inline]
     pub fn omega_command(&self, thrust_cmd: f64) -> f64 {
         let v = &self.vehicle;
@@ -356,7 +356,7 @@ impl Plant {
             .clamp(v.omega_min, v.omega_max)
     }
 
-    /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds, advances the state and
+    /// Holds the total thrust command `thrust_cmd` \[N\] for `h` seconds, advances the state and
     /// returns the outputs then ([`Plant::advance`] and [`Plant::output`]).
     #[inline]
     pub fn step(&mut self, thrust_cmd: f64, h: f64) -> Result<PlantOutput> {
@@ -364,7 +364,7 @@ impl Plant {
         Ok(self.output())
     }
 
-    /// Holds the total thrust command `thrust_cmd` [N] for `h` seconds and advances the state.
+    /// Holds the total thrust command `thrust_cmd` \[N\] for `h` seconds and advances the state.
     /// A step whose result is not finite (a legal but huge `h` overflows the closed forms)
     /// fails and leaves the plant as it was, so every output stays finite.
     #[inline]
@@ -391,7 +391,7 @@ impl Plant {
         Ok(())
     }
 
-    /// Holds `thrust_cmd` [N] for `h` seconds (both finite, `h` > 0): the state then.
+    /// Holds `thrust_cmd` \[N\] for `h` seconds (both finite, `h` > 0): the state then.
     #[inline]
     fn advance_state(&mut self, thrust_cmd: f64, h: f64) {
         let v = self.vehicle;
@@ -469,7 +469,7 @@ impl Plant {
         }
     }
 
-    /// Energy [J] over [0, h]: the integral of c (wc + d E)^3.
+    /// Energy \[J\] over [0, h]: the integral of c (wc + d E)^3.
     #[inline]
     fn energy(power_coefficient: f64, r: &Rotor, h: f64) -> f64 {
         let (wc, d) = (r.wc, r.d);

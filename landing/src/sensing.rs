@@ -50,30 +50,30 @@ use std::collections::VecDeque;
 /// The sensing chain's parameters. Every default is the Rolling Spider's, with its source.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorConfig {
-    /// Sample period Ts [s]: 0.005 s, the support package's 200 Hz sample time of sensors,
+    /// Sample period Ts \[s\]: 0.005 s, the support package's 200 Hz sample time of sensors,
     /// estimator and controller.
     pub sample_time: f64,
-    /// Standard deviation of the sonar's white noise [m]: 0.02 m, **our choice**: the support
+    /// Standard deviation of the sonar's white noise \[m\]: 0.02 m, **our choice**: the support
     /// package's scripts give no sonar noise. Ultrasonic rangefinders resolve a few mm to 1 cm
     /// at 0.5-2 m; a quadrotor altitude filter published for a sonar (WAVELab's Pelican height
     /// estimator) assumes 0.05 m (R = 0.0025 m^2). 2 cm sits between the two; the estimator's
     /// own R = 0.1 m^2 (0.32 m) is a deliberately distrustful tuning, not a sensor figure.
     pub sonar_noise: f64,
-    /// The sonar's lowest reading [m]: 0.44 m (`Sensors.altSensorMin`); below it the sonar
+    /// The sonar's lowest reading \[m\]: 0.44 m (`Sensors.altSensorMin`); below it the sonar
     /// reads 0.44 m.
     pub sonar_min: f64,
     /// Standard deviation of the z accelerometer's white noise per sample [m/s^2]: 0.273 m/s^2,
     /// from the band-limited white noise power 0.8 x 0.0215786550496705^2 (m/s^2)^2 s of
     /// `sensorsVars.m` over the 0.005 s sample time (variance = power / Ts).
     pub accel_noise: f64,
-    /// Sensor delay [samples], >= 1: 1 (`Sensors.sensorDelay = 1`). The controller at `t_k`
+    /// Sensor delay \[samples\], >= 1: 1 (`Sensors.sensorDelay = 1`). The controller at `t_k`
     /// sees the plant as it was at `t_{k-delay}`.
     pub delay: usize,
     /// Process noise Q on the velocity [(m/s)^2]: 0.0005 (`Estimator.alt.kf.Q`, `G = [0; 1]`).
     pub process_noise: f64,
     /// Measurement noise R of the sonar [m^2]: 0.1 (`Estimator.alt.kf.R`).
     pub measurement_noise: f64,
-    /// Sonar readings further than this from the predicted altitude are rejected [m]: 0.3 m
+    /// Sonar readings further than this from the predicted altitude are rejected \[m\]: 0.3 m
     /// (`Estimator.alt.deltaSonarToCurrentMax`).
     pub outlier_max: f64,
     /// Noise on (true) or off: off, the readings are exact (floor and delay still apply).
@@ -88,7 +88,7 @@ impl Default for SensorConfig {
     }
 }
 
-/// The largest sensor delay accepted [samples].
+/// The largest sensor delay accepted \[samples\].
 pub const MAX_DELAY: usize = 1000;
 
 fn in_range(name: &'static str, x: f64, lo: f64, hi: f64, lo_open: bool, unit: &str) -> Result<()> {
@@ -144,7 +144,7 @@ impl SensorConfig {
 /// One sample of the raw sensors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reading {
-    /// Sonar altitude [m] (>= `sonar_min`).
+    /// Sonar altitude \[m\] (>= `sonar_min`).
     pub z_sonar: f64,
     /// Accelerometer, vertical acceleration [m/s^2].
     pub az_imu: f64,
@@ -153,11 +153,11 @@ pub struct Reading {
 /// What the chain delivers to the controller at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensingOutput {
-    /// The delayed sonar reading [m].
+    /// The delayed sonar reading \[m\].
     pub z_sonar: f64,
     /// The delayed accelerometer reading [m/s^2].
     pub az_imu: f64,
-    /// Estimated altitude [m].
+    /// Estimated altitude \[m\].
     pub z_est: f64,
     /// Estimated vertical velocity [m/s].
     pub vz_est: f64,
@@ -235,7 +235,7 @@ impl Kalman {
 const AHEAD: usize = 32;
 
 /// Seeded Gaussian noise: ChaCha8 and Box-Muller (see the module docs). Draws are made in
-/// blocks of [`AHEAD`] pairs; every pair is computed from the same two uniforms with the same
+/// blocks of `AHEAD` pairs; every pair is computed from the same two uniforms with the same
 /// operations as one at a time, so the numbers do not depend on the blocking.
 #[derive(Debug, Clone)]
 pub struct Noise {
@@ -298,7 +298,7 @@ impl Noise {
         p
     }
 
-    /// Draws the next [`AHEAD`] pairs.
+    /// Draws the next `AHEAD` pairs.
     #[inline(never)]
     fn draw_ahead(&mut self) {
         let mut uniforms = [(0.0, 0.0); AHEAD];
@@ -350,7 +350,7 @@ pub struct SensingState {
 }
 
 impl Sensing {
-    /// The chain for a vehicle at altitude `z0` [m] with velocity `vz0` [m/s] and acceleration
+    /// The chain for a vehicle at altitude `z0` \[m\] with velocity `vz0` [m/s] and acceleration
     /// `az0` [m/s^2]: the samples before the first one are taken as that state held (exact for
     /// a vehicle at rest, as the tuning scenario starts), so the estimate starts there with
     /// P = 0 and the delay line holds exact readings of it.
@@ -393,7 +393,7 @@ impl Sensing {
         self.out
     }
 
-    /// The raw sensors sampling the true altitude `z` [m] and acceleration `az` [m/s^2]:
+    /// The raw sensors sampling the true altitude `z` \[m\] and acceleration `az` [m/s^2]:
     /// noise added, then the sonar floored at `sonar_min`.
     #[inline]
     pub fn read(&mut self, z: f64, az: f64) -> Reading {
@@ -405,7 +405,7 @@ impl Sensing {
         }
     }
 
-    /// One sample period: reads the plant's true `z` [m] and `az` [m/s^2] (at the start of the
+    /// One sample period: reads the plant's true `z` \[m\] and `az` [m/s^2] (at the start of the
     /// period), and returns the output at its end (see the module docs). A non-finite input
     /// is refused and leaves the chain unchanged.
     #[inline]

@@ -8,7 +8,7 @@ use crate::error::{check_above, Error, Result};
 /// [`Default`]) gives the Parrot Rolling Spider of Section 5.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vehicle {
-    /// Mass m [kg].
+    /// Mass m \[kg\].
     pub mass: f64,
     /// Gravitational acceleration g [m/s^2].
     pub g: f64,
@@ -18,7 +18,7 @@ pub struct Vehicle {
     pub cq: f64,
     /// Air density rho [kg/m^3] (constant, eq 16).
     pub rho: f64,
-    /// Propeller radius r [m].
+    /// Propeller radius r \[m\].
     pub r: f64,
     /// Largest rotor speed omega_max [rad/s].
     pub omega_max: f64,
@@ -28,7 +28,7 @@ pub struct Vehicle {
     pub n_rotors: u32,
     /// Drive efficiency eta in (0, 1]: electrical power = shaft power / eta (1: shaft power).
     pub eta: f64,
-    /// Motor time constant tau [s] of the first-order lag of the rotor speed (0: static map).
+    /// Motor time constant tau \[s\] of the first-order lag of the rotor speed (0: static map).
     pub tau_motor: f64,
 }
 
@@ -132,22 +132,22 @@ impl Vehicle {
         self.omega_max * self.omega_max
     }
 
-    /// Total thrust n K_a omega^2 [N] at rotor speed `omega` [rad/s] (eq 14).
+    /// Total thrust n K_a omega^2 \[N\] at rotor speed `omega` [rad/s] (eq 14).
     pub fn thrust_at_omega(&self, omega: f64) -> f64 {
         f64::from(self.n_rotors) * self.k_a() * omega * omega
     }
 
-    /// Rotor speed [rad/s] that gives total thrust `thrust` [N] (inverse of eq 14; thrust >= 0).
+    /// Rotor speed [rad/s] that gives total thrust `thrust` \[N\] (inverse of eq 14; thrust >= 0).
     pub fn omega_at_thrust(&self, thrust: f64) -> f64 {
         (thrust.max(0.0) / (f64::from(self.n_rotors) * self.k_a())).sqrt()
     }
 
-    /// Largest total thrust T_max = n K_a omega_max^2 [N] (the paper's alpha u_max, times m).
+    /// Largest total thrust T_max = n K_a omega_max^2 \[N\] (the paper's alpha u_max, times m).
     pub fn thrust_max(&self) -> f64 {
         self.thrust_at_omega(self.omega_max)
     }
 
-    /// Smallest total thrust n K_a omega_min^2 [N].
+    /// Smallest total thrust n K_a omega_min^2 \[N\].
     pub fn thrust_min(&self) -> f64 {
         self.thrust_at_omega(self.omega_min)
     }
@@ -162,7 +162,7 @@ impl Vehicle {
         self.thrust_min() / self.mass
     }
 
-    /// Hover thrust m g [N].
+    /// Hover thrust m g \[N\].
     pub fn hover_thrust(&self) -> f64 {
         self.mass * self.g
     }
@@ -177,7 +177,7 @@ impl Vehicle {
         f64::from(self.n_rotors) * self.cq * self.rho * self.rotor_area() * self.r.powi(3) / self.eta
     }
 
-    /// Electrical power [W] of all rotors at rotor speed `omega` [rad/s].
+    /// Electrical power \[W\] of all rotors at rotor speed `omega` [rad/s].
     pub fn power_at_omega(&self, omega: f64) -> f64 {
         self.power_coefficient() * omega.powi(3)
     }

@@ -93,7 +93,7 @@ pub struct BackendArgs {
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
     /// A plant FMU (FMI 2.0 or 3.0) to tune instead of the bundle's QuadrotorPlant: input
-    /// thrust_cmd [N], outputs z [m], vz [m/s], az [m/s2], parameter z0 [m], the rest optional
+    /// thrust_cmd \[N\], outputs z \[m\], vz [m/s], az [m/s2], parameter z0 \[m\], the rest optional
     /// (README, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
     #[arg(long, value_name = "FILE")]
     pub plant_fmu: Option<std::path::PathBuf>,
@@ -102,22 +102,22 @@ pub struct BackendArgs {
 /// The experiment (Section 9): hover at h_start, descend along the profile from t_start.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ScenarioArgs {
-    /// Hover altitude before the descent [m].
+    /// Hover altitude before the descent \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub h_start: f64,
-    /// Altitude at the end of the descent [m] (0: a real landing; touchdown speed reported).
+    /// Altitude at the end of the descent \[m\] (0: a real landing; touchdown speed reported).
     #[arg(long, default_value_t = 0.5)]
     pub h_end: f64,
-    /// Start of the descent [s].
+    /// Start of the descent \[s\].
     #[arg(long, default_value_t = 1.0)]
     pub t_start: f64,
-    /// Time simulated after the profile ends [s].
+    /// Time simulated after the profile ends \[s\].
     #[arg(long, default_value_t = 2.0)]
     pub tail: f64,
-    /// Controller period = communication step [s] (200 Hz).
+    /// Controller period = communication step \[s\] (200 Hz).
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
-    /// Undershoot below h_end tolerated without penalty [m] (default: 0.02 in the realistic
+    /// Undershoot below h_end tolerated without penalty \[m\] (default: 0.02 in the realistic
     /// loop, where hovering on the estimate wanders by about 1 cm; 0.01 in the ideal loop).
     #[arg(long)]
     pub undershoot_tol: Option<f64>,
@@ -127,7 +127,7 @@ pub struct ScenarioArgs {
     /// The profile's beta (default: the profile's own).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// velocity_penalized or energy_optimal landing duration [s] (default: the optimum).
+    /// velocity_penalized or energy_optimal landing duration \[s\] (default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
     /// Derivative on the error (vz_ref - vz, eq 60) or on the measurement (-vz, Simulink).
@@ -137,10 +137,10 @@ pub struct ScenarioArgs {
     /// reference in the realistic loop, hover in the ideal loop).
     #[arg(long, value_enum)]
     pub feedforward: Option<FeedforwardArg>,
-    /// Motor time constant of the plant [s] (0: the Simulink model's static motor map).
+    /// Motor time constant of the plant \[s\] (0: the Simulink model's static motor map).
     #[arg(long, default_value_t = 0.0)]
     pub tau_motor: f64,
-    /// The plant's mass [kg] when it differs from what the controller and the guidance assume
+    /// The plant's mass \[kg\] when it differs from what the controller and the guidance assume
     /// (a payload; default: the Rolling Spider's 0.068 kg).
     #[arg(long, value_name = "KG")]
     pub plant_mass: Option<f64>,
@@ -195,13 +195,13 @@ pub struct SensorArgs {
     /// Exact sensor readings (the floor, delay and filter stay).
     #[arg(long)]
     pub no_noise: bool,
-    /// Sonar noise standard deviation [m] (our choice; no source gives one).
+    /// Sonar noise standard deviation \[m\] (our choice; no source gives one).
     #[arg(long, default_value_t = 0.02)]
     pub sonar_noise: f64,
     /// z accelerometer noise standard deviation per 200 Hz sample [m/s^2] (sensorsVars.m).
     #[arg(long, default_value_t = 0.273)]
     pub accel_noise: f64,
-    /// Sensor delay [samples], 1..=1000 (Sensors.sensorDelay = 1).
+    /// Sensor delay \[samples\], 1..=1000 (Sensors.sensorDelay = 1).
     #[arg(long, default_value_t = 1)]
     pub sensor_delay: usize,
 }
@@ -359,10 +359,10 @@ pub struct ScheduleArgs {
     pub backend: BackendArgs,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Start altitudes LO,HI [m] (above h_end + 0.1 m; the paper's A1 grid is 0.5..5).
+    /// Start altitudes LO,HI \[m\] (above h_end + 0.1 m; the paper's A1 grid is 0.5..5).
     #[arg(long, default_value = "1,5", value_parser = parse_interval)]
     pub altitudes: (f64, f64),
-    /// Spacing of the start altitudes [m].
+    /// Spacing of the start altitudes \[m\].
     #[arg(long, default_value_t = 1.0)]
     pub alt_step: f64,
     /// Nelder-Mead starts per altitude.
@@ -409,10 +409,10 @@ pub struct ScenarioSetArgs {
     /// Relative change of the plant's omega_max LO,HI (battery sag).
     #[arg(long, default_value = "-0.15,0", value_parser = parse_interval)]
     pub omega_max_range: (f64, f64),
-    /// The plant's motor time constant LO,HI [s].
+    /// The plant's motor time constant LO,HI \[s\].
     #[arg(long, default_value = "0,0.03", value_parser = parse_interval)]
     pub tau_range: (f64, f64),
-    /// Sonar noise standard deviation LO,HI [m].
+    /// Sonar noise standard deviation LO,HI \[m\].
     #[arg(long, default_value = "0.01,0.03", value_parser = parse_interval)]
     pub sonar_noise_range: (f64, f64),
     /// Accelerometer noise standard deviation LO,HI [m/s^2].
@@ -584,28 +584,28 @@ pub struct ReferenceTraceArgs {
     /// or energy_optimal.
     #[arg(long)]
     pub profile: landing::ProfileKind,
-    /// Altitude at the start of the descent [m].
+    /// Altitude at the start of the descent \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub h_start: f64,
-    /// Altitude at the end of the descent [m].
+    /// Altitude at the end of the descent \[m\].
     #[arg(long, default_value_t = 0.0)]
     pub h_end: f64,
-    /// Start of the descent [s].
+    /// Start of the descent \[s\].
     #[arg(long, default_value_t = 0.0)]
     pub t_start: f64,
     /// Weight beta (default: the profile's).
     #[arg(long)]
     pub beta: Option<f64>,
-    /// Landing duration [s] (velocity_penalized and energy_optimal; default: the optimum).
+    /// Landing duration \[s\] (velocity_penalized and energy_optimal; default: the optimum).
     #[arg(long)]
     pub t_land: Option<f64>,
     /// Largest touchdown speed [m/s] (energy_optimal only; default 0: at rest).
     #[arg(long)]
     pub v_touchdown: Option<f64>,
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
-    /// Last sample time [s].
+    /// Last sample time \[s\].
     #[arg(long, default_value_t = 5.0)]
     pub stop: f64,
 }
@@ -613,19 +613,19 @@ pub struct ReferenceTraceArgs {
 /// Arguments of `plant-trace`.
 #[derive(Debug, clap::Args)]
 pub struct PlantTraceArgs {
-    /// File with one thrust command [N] per line (or per CSV row, last field), held one step each.
+    /// File with one thrust command \[N\] per line (or per CSV row, last field), held one step each.
     #[arg(long)]
     pub thrust_table: std::path::PathBuf,
-    /// Step [s].
+    /// Step \[s\].
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
-    /// Initial altitude [m].
+    /// Initial altitude \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub z0: f64,
     /// Initial velocity [m/s].
     #[arg(long, default_value_t = 0.0)]
     pub vz0: f64,
-    /// Motor time constant [s] (0: static motor map).
+    /// Motor time constant \[s\] (0: static motor map).
     #[arg(long, default_value_t = 0.0)]
     pub tau_motor: f64,
 }
@@ -637,7 +637,7 @@ pub struct SensingTraceArgs {
     /// first row is also the initial state).
     #[arg(long)]
     pub states: std::path::PathBuf,
-    /// Sample time [s].
+    /// Sample time \[s\].
     #[arg(long, default_value_t = 0.005)]
     pub dt: f64,
     /// Noise seed.
@@ -650,16 +650,16 @@ pub struct SensingTraceArgs {
 /// Arguments of `profiles`.
 #[derive(Debug, clap::Args)]
 pub struct ProfilesArgs {
-    /// Altitude at the start of the descent [m].
+    /// Altitude at the start of the descent \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub h_start: f64,
-    /// Altitude at the end of the descent [m] (0: a landing).
+    /// Altitude at the end of the descent \[m\] (0: a landing).
     #[arg(long, default_value_t = 0.0)]
     pub h_end: f64,
-    /// Sampling period of the minimal altitude [s].
+    /// Sampling period of the minimal altitude \[s\].
     #[arg(long, default_value_t = 1e-3)]
     pub ts: f64,
-    /// Window of the minimal altitude [s].
+    /// Window of the minimal altitude \[s\].
     #[arg(long, default_value_t = 4.0)]
     pub window: f64,
     /// Print JSON instead of a table.
@@ -670,10 +670,10 @@ pub struct ProfilesArgs {
 /// Arguments of `pareto`.
 #[derive(Debug, clap::Args)]
 pub struct ParetoArgs {
-    /// Altitude at the start of the landing [m].
+    /// Altitude at the start of the landing \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub h_start: f64,
-    /// Longest landing time of the front [s].
+    /// Longest landing time of the front \[s\].
     #[arg(long, default_value_t = 3.0)]
     pub t_max: f64,
     /// Points on the front, 2..=10000.
@@ -731,7 +731,7 @@ pub struct BetaTableArgs {
     /// Which trajectory family.
     #[arg(long, value_enum, default_value_t = FamilyArg::FalseZero)]
     pub family: FamilyArg,
-    /// Sampling period Ts of the cost [s].
+    /// Sampling period Ts of the cost \[s\].
     #[arg(long, default_value_t = 0.01)]
     pub ts: f64,
     /// Output format.

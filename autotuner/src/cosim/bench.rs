@@ -17,7 +17,7 @@ use serde::Serialize;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-/// The CPU time this thread has run [s], from `/proc/thread-self/schedstat` (Linux); None where
+/// The CPU time this thread has run \[s\], from `/proc/thread-self/schedstat` (Linux); None where
 /// that is not available.
 pub fn thread_cpu_seconds() -> Option<f64> {
     let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
@@ -56,11 +56,11 @@ pub struct EvalBench {
     pub evaluations: u64,
     /// Controller periods per run.
     pub steps_per_run: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub seconds: f64,
     /// Runs per second (wall time).
     pub per_second: f64,
-    /// This thread's CPU time over the runs [s] (None where the OS does not tell).
+    /// This thread's CPU time over the runs \[s\] (None where the OS does not tell).
     pub cpu_seconds: Option<f64>,
     /// Runs per second of CPU time.
     pub per_cpu_second: Option<f64>,
@@ -99,7 +99,7 @@ pub fn bench_evaluations(ev: &Evaluator, gains: &Gains, min_seconds: f64, max_ru
 pub struct ThreadBench {
     /// Rayon threads.
     pub threads: usize,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub seconds: f64,
     /// Closed-loop runs.
     pub evaluations: u64,
@@ -143,9 +143,9 @@ pub fn bench_tune_threads(ev: &Evaluator, opts: &TuneOptions, threads: &[usize])
 /// thread's CPU time (None where the OS does not tell).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StepBench {
-    /// Wall time per step [ns].
+    /// Wall time per step \[ns\].
     pub ns_per_step: f64,
-    /// CPU time per step [ns].
+    /// CPU time per step \[ns\].
     pub cpu_ns_per_step: Option<f64>,
 }
 

@@ -44,7 +44,7 @@ use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle
 use serde::Serialize;
 use std::sync::Arc;
 
-/// The settling band around `h_end` [m] (Table 1's 0.01 m).
+/// The settling band around `h_end` \[m\] (Table 1's 0.01 m).
 pub const SETTLING_BAND: f64 = 0.01;
 
 /// What the loop reads of the plant every period: the sensing chain samples z and az, the
@@ -53,7 +53,7 @@ pub const SETTLING_BAND: f64 = 0.01;
 /// the end of a run ([`Backend::plant_output`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Kinematics {
-    /// Altitude [m].
+    /// Altitude \[m\].
     pub z: f64,
     /// Vertical velocity [m/s].
     pub vz: f64,
@@ -75,7 +75,7 @@ impl From<&PlantOutput> for Kinematics {
 /// reading is read only for a trace, [`Backend::sensing_output`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
-    /// z_est [m].
+    /// z_est \[m\].
     pub z: f64,
     /// vz_est [m/s].
     pub vz: f64,
@@ -103,9 +103,9 @@ pub struct Started {
     pub plant: PlantOutput,
     /// Sensing outputs at t = 0 (realistic loop only).
     pub sensing: Option<SensingOutput>,
-    /// The controller's command at t = 0 [N] (held over the first period).
+    /// The controller's command at t = 0 \[N\] (held over the first period).
     pub thrust_cmd: f64,
-    /// The profile's duration [s] (the LandingReference's calculated `duration`).
+    /// The profile's duration \[s\] (the LandingReference's calculated `duration`).
     pub duration: f64,
 }
 
@@ -147,17 +147,17 @@ pub trait Backend {
     /// controller measured, the accelerometer, the command applied; an open-loop reference
     /// ignores them); its outputs at `t + h` (z_ref, vz_ref, thrust_ff).
     fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference>;
-    /// Steps the plant over `[t, t + h]` holding `thrust_cmd` [N]; its z, vz, az at `t + h`.
+    /// Steps the plant over `[t, t + h]` holding `thrust_cmd` \[N\]; its z, vz, az at `t + h`.
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics>;
     /// Every output of the plant now (after `start` or the last step).
     fn plant_output(&mut self) -> Result<PlantOutput>;
-    /// Steps the sensing chain over `[t, t + h]` holding the plant's altitude `z` [m] and
+    /// Steps the sensing chain over `[t, t + h]` holding the plant's altitude `z` \[m\] and
     /// acceleration `az` [m/s^2] at `t`; its estimate at `t + h` (realistic loop only).
     fn step_sensing(&mut self, t: f64, h: f64, z: f64, az: f64) -> Result<Estimate>;
     /// Every output of the sensing chain now (realistic loop only).
     fn sensing_output(&mut self) -> Result<SensingOutput>;
     /// Steps the controller over `[t, t + h]` holding the reference `r` and the measured
-    /// altitude `z` [m] and velocity `vz` [m/s] at `t`; its command at `t + h` [N].
+    /// altitude `z` \[m\] and velocity `vz` [m/s] at `t`; its command at `t + h` \[N\].
     fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64>;
 }
 
@@ -331,27 +331,27 @@ fn no_sensing(t: f64) -> Error {
 /// measurement at `t_{k-1}`); `z_meas`, `vz_meas` are what the controller reads at `t_k`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct Trace {
-    /// Time [s].
+    /// Time \[s\].
     pub t: Vec<f64>,
-    /// Reference altitude [m].
+    /// Reference altitude \[m\].
     pub z_ref: Vec<f64>,
-    /// Altitude [m].
+    /// Altitude \[m\].
     pub z: Vec<f64>,
     /// Reference velocity [m/s].
     pub vz_ref: Vec<f64>,
     /// Velocity [m/s].
     pub vz: Vec<f64>,
-    /// The altitude the controller saw [m] (realistic: the estimate z_est; ideal: the plant's).
+    /// The altitude the controller saw \[m\] (realistic: the estimate z_est; ideal: the plant's).
     pub z_meas: Vec<f64>,
     /// The velocity the controller saw [m/s].
     pub vz_meas: Vec<f64>,
-    /// The delayed sonar reading [m] (realistic loop; NaN in the ideal loop).
+    /// The delayed sonar reading \[m\] (realistic loop; NaN in the ideal loop).
     pub z_sonar: Vec<f64>,
-    /// Commanded thrust [N].
+    /// Commanded thrust \[N\].
     pub thrust_cmd: Vec<f64>,
-    /// Actual thrust [N].
+    /// Actual thrust \[N\].
     pub thrust: Vec<f64>,
-    /// Rotor energy since t = 0 [J].
+    /// Rotor energy since t = 0 \[J\].
     pub energy: Vec<f64>,
 }
 
@@ -429,7 +429,7 @@ pub struct ErrorIntegrals {
 }
 
 impl ErrorIntegrals {
-    /// Integrals with ITAE's time measured from `t0` [s] (zero weight before it).
+    /// Integrals with ITAE's time measured from `t0` \[s\] (zero weight before it).
     pub fn new(t0: f64) -> Self {
         ErrorIntegrals { t0, ..Self::default() }
     }
@@ -456,32 +456,32 @@ pub struct Metrics {
     pub iae: f64,
     /// Integral of (t - t_start)+ |z_ref - z| [m s^2].
     pub itae: f64,
-    /// Largest |z_ref - z| [m].
+    /// Largest |z_ref - z| \[m\].
     pub peak_error: f64,
-    /// Largest depth below the final altitude, max(h_end - z, 0) [m] (Section 4: none allowed).
+    /// Largest depth below the final altitude, max(h_end - z, 0) \[m\] (Section 4: none allowed).
     pub undershoot: f64,
-    /// Time after `t_start` from which |z - h_end| <= 0.01 m for the rest of the run [s]
+    /// Time after `t_start` from which |z - h_end| <= 0.01 m for the rest of the run \[s\]
     /// (None: not settled by the end).
     pub settling_time: Option<f64>,
-    /// Time after `t_start` at which z - h_end first drops below 0.01 m [s] (Table 1's
+    /// Time after `t_start` at which z - h_end first drops below 0.01 m \[s\] (Table 1's
     /// criterion; None: never).
     pub landing_time: Option<f64>,
     /// Speed at the last touchdown [m/s] (meaningful with h_end = 0; None: never touched down).
     pub touchdown_speed: Option<f64>,
-    /// Rotor energy over the whole run [J].
+    /// Rotor energy over the whole run \[J\].
     pub energy: f64,
-    /// Rotor energy of the descent [J]: from `t_start` to the landing (`landing_time`; None:
+    /// Rotor energy of the descent \[J\]: from `t_start` to the landing (`landing_time`; None:
     /// never landed).
     pub descent_energy: Option<f64>,
     /// Feedback effort: the sum over periods of (thrust_cmd - feedforward)^2 dt [N^2 s].
     pub effort: f64,
-    /// Thrust chatter: the RMS of the feedback part's change from one period to the next [N]:
+    /// Thrust chatter: the RMS of the feedback part's change from one period to the next \[N\]:
     /// `rms((u_k - ff_k) - (u_{k-1} - ff_{k-1}))` with `u_{-1} - ff_{-1} = 0`, the jitter the
     /// measurement noise puts on the command (the feedforward's own steps are not chatter).
     pub chatter: f64,
-    /// Time the command sat on the controller's limits, 0 or thrust_margin x T_max [s].
+    /// Time the command sat on the controller's limits, 0 or thrust_margin x T_max \[s\].
     pub saturation_time: f64,
-    /// Length of the run [s].
+    /// Length of the run \[s\].
     pub horizon: f64,
     /// Number of controller periods.
     pub steps: usize,
@@ -571,7 +571,7 @@ impl Scorer {
         }
     }
 
-    /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` [m], and whether
+    /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` \[m\], and whether
     /// the plant rests on the ground. True when this sample is the landing (the first below
     /// h_end + 1 cm after t_start).
     fn push(&mut self, t: f64, z_ref: f64, z: f64, on_ground: bool) -> bool {
@@ -796,7 +796,7 @@ fn non_finite_command(t: f64, u: f64, seen: &Measured) -> Error {
     }
 }
 
-/// The number of controller periods of a run of `s` over a profile lasting `duration` [s]:
+/// The number of controller periods of a run of `s` over a profile lasting `duration` \[s\]:
 /// the horizon in steps of `dt`, rounded up (at least 1).
 pub fn step_count(s: &Scenario, duration: f64) -> usize {
     ((s.horizon_for(duration) / s.dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize

@@ -94,7 +94,7 @@ pub struct ProfileGains {
     pub scenario: serde_json::Value,
     /// Closed-loop evaluations spent.
     pub evaluations: u64,
-    /// Wall time of the search [s].
+    /// Wall time of the search \[s\].
     pub wall_time_s: f64,
 }
 
@@ -138,7 +138,7 @@ pub struct GainTable {
     pub seed: u64,
     /// What ran the loop (FMU paths, versions, GUIDs / instantiation tokens).
     pub backend: BackendInfo,
-    /// Vehicle mass [kg] (for the PX4 mapping).
+    /// Vehicle mass \[kg\] (for the PX4 mapping).
     pub mass_kg: f64,
     /// The structure of the loop the gains were tuned in (what they mean).
     pub structure: LoopStructure,
@@ -332,7 +332,7 @@ pub fn to_c_header(t: &GainTable) -> String {
     s
 }
 
-/// The PX4 parameters of a PD (Kp [N/m], Kd [N s/m]) for mass `m` [kg]: (MPC_Z_P, MPC_Z_VEL_P_ACC).
+/// The PX4 parameters of a PD (Kp [N/m], Kd [N s/m]) for mass `m` \[kg\]: (MPC_Z_P, MPC_Z_VEL_P_ACC).
 pub fn px4_parameters(g: &Gains, mass: f64) -> (f64, f64) {
     (g.kp / g.kd, g.kd / mass)
 }

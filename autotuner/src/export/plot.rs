@@ -52,7 +52,7 @@ type DrawResult<DB> = std::result::Result<(), DrawingAreaErrorKind<<DB as Drawin
 
 /// Something drawn on a canvas of a fixed size, by any `plotters` backend.
 pub trait Figure {
-    /// Width and height [px].
+    /// Width and height \[px\].
     fn size(&self) -> (u32, u32);
     /// Draws the whole figure on `root`.
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB>;
@@ -214,7 +214,7 @@ fn y_range(lines: &[Line]) -> (f64, f64) {
     padded_range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)))
 }
 
-/// Draws the legend of `chart`'s labelled series at `position` in text of `size` [px].
+/// Draws the legend of `chart`'s labelled series at `position` in text of `size` \[px\].
 fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     position: SeriesLabelPosition,
@@ -266,7 +266,7 @@ pub struct Figure13 {
     pub title: String,
     /// The runs; the reference is the first successful one's.
     pub flights: Vec<Flight>,
-    /// The controller's largest thrust command, thrust_margin x T_max [N].
+    /// The controller's largest thrust command, thrust_margin x T_max \[N\].
     pub thrust_limit: f64,
     /// The share of T_max it is (for the legend).
     pub thrust_share: f64,
@@ -909,7 +909,7 @@ impl Figure for CostMap {
     }
 }
 
-/// A circle around a point [px].
+/// A circle around a point \[px\].
 type Dot = Circle<(i32, i32), i32>;
 
 /// A circle filled with `fill` in a black ring: a mark on the heat map and in its legend.

@@ -25,7 +25,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use zip::write::SimpleFileOptions;
 
-/// The default experiment's step [s] and stop time [s] of `s` for a profile of `duration` [s].
+/// The default experiment's step \[s\] and stop time \[s\] of `s` for a profile of `duration` \[s\].
 pub fn experiment(s: &Scenario, duration: f64) -> (f64, f64) {
     let steps = crate::sim::step_count(s, duration);
     (s.dt, steps as f64 * s.dt)
@@ -189,7 +189,7 @@ fn parameter_set(out: &mut String, set_name: &str, values: &[Assignment]) {
 }
 
 /// `SystemStructure.ssd` for `s` with `gains` (the scenario's first noise seed), the profile
-/// lasting `duration` [s], with the plant's connectors and start values of the variables
+/// lasting `duration` \[s\], with the plant's connectors and start values of the variables
 /// `plant_has` names.
 /// Errors for a loop SSP connections cannot express (the ideal loop's `measurement_delay` > 0).
 pub fn system_structure(

@@ -5,7 +5,7 @@
 //! side bearing, which spaces letters unevenly ("al titude"); [`Typeset`] places glyphs at
 //! their outline bounds and puts the baseline where the SVG backend puts it (0.76 em below a
 //! top anchor, 0.5 ex below a centred one, 0.5 ex above a bottom one), so a PNG and the SVG of
-//! the same figure agree. Sizes follow `plotters`: a text of size s [px] has an em of s / 1.24.
+//! the same figure agree. Sizes follow `plotters`: a text of size s \[px\] has an em of s / 1.24.
 //! The font is also registered with `plotters` (under the family the plots use), whose text
 //! measurement the SVG backend's layout relies on.
 
@@ -18,7 +18,7 @@ use std::sync::OnceLock;
 /// The font file (DejaVu Sans 2.37, subset).
 pub(super) static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans-subset.ttf");
 
-/// The em of a `plotters` text size s [px]: s / 1.24 (as both of its backends use it).
+/// The em of a `plotters` text size s \[px\]: s / 1.24 (as both of its backends use it).
 const EM_PER_SIZE: f32 = 1.0 / 1.24;
 /// Baseline below a top anchor [em] (the SVG backend's `dy="0.76em"`).
 const TOP_BASELINE: f32 = 0.76;
@@ -60,8 +60,8 @@ impl<'a> Typeset<'a> {
         Ok(Typeset { inner, font: font()? })
     }
 
-    /// The em [px] of `style`, its glyphs laid out from the pen at x = 0 on the baseline y = 0,
-    /// and their advance width [px].
+    /// The em \[px\] of `style`, its glyphs laid out from the pen at x = 0 on the baseline y = 0,
+    /// and their advance width \[px\].
     fn layout<S: BackendTextStyle>(&self, text: &str, style: &S) -> (f32, Vec<Glyph>, f32) {
         let em = style.size() as f32 * EM_PER_SIZE;
         // ab_glyph's scale is the height ascent - descent [px], not the em.

@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 /// One altitude of the table.
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {
-    /// Altitude [m].
+    /// Altitude \[m\].
     pub h: f64,
     /// A1's pick.
     pub beta_a1: Option<f64>,

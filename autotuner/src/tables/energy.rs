@@ -13,13 +13,13 @@ use std::fmt::Write as _;
 /// One point of the front: the least energy for a given landing time.
 #[derive(Debug, Clone, Serialize)]
 pub struct FrontPoint {
-    /// Landing time [s].
+    /// Landing time \[s\].
     pub t_land: f64,
-    /// Least energy [J] for it (Pontryagin, closed form).
+    /// Least energy \[J\] for it (Pontryagin, closed form).
     pub energy: f64,
-    /// The clarabel transcription's energy [J] (piecewise-constant thrust: at or above).
+    /// The clarabel transcription's energy \[J\] (piecewise-constant thrust: at or above).
     pub energy_clarabel: f64,
-    /// Its duality gap [J].
+    /// Its duality gap \[J\].
     pub duality_gap: f64,
 }
 
@@ -36,7 +36,7 @@ pub struct Pareto {
 pub const CHECK_INTERVALS: usize = 200;
 
 /// The front of `descent` on `points` landing times spaced evenly from the minimum time (plus
-/// 0.1 %, where the optimum is not yet bang-bang) to `t_max` [s].
+/// 0.1 %, where the optimum is not yet bang-bang) to `t_max` \[s\].
 pub fn pareto(vehicle: &Vehicle, descent: Descent, points: usize, t_max: f64) -> landing::Result<Pareto> {
     let h = descent.height();
     let t_min = minimum_landing_time(vehicle, h, 0.0) * 1.001;
@@ -92,13 +92,13 @@ pub fn pareto_csv(p: &Pareto) -> String {
 /// One altitude of the energy table.
 #[derive(Debug, Clone, Serialize)]
 pub struct AltitudeRow {
-    /// Altitude h [m].
+    /// Altitude h \[m\].
     pub h: f64,
-    /// Energy-optimal landing time [s].
+    /// Energy-optimal landing time \[s\].
     pub t_land: f64,
-    /// Its energy [J].
+    /// Its energy \[J\].
     pub energy: f64,
-    /// (profile, its energy [J], the saving 1 - energy / its energy) for each classical profile.
+    /// (profile, its energy \[J\], the saving 1 - energy / its energy) for each classical profile.
     pub others: Vec<(String, f64, f64)>,
 }
 

@@ -7,7 +7,7 @@ use landing::{build, Descent, ProfileKind, ProfileOptions, Vehicle};
 use serde::Serialize;
 use std::fmt::Write as _;
 
-/// Table 1 as printed: (landing time to z < 0.01 m [s], minimal altitude [m]). The paper's
+/// Table 1 as printed: (landing time to z < 0.01 m \[s\], minimal altitude \[m\]). The paper's
 /// velocity-penalized row comes from eq 58 as printed.
 pub fn paper_value(kind: ProfileKind) -> Option<(f64, f64)> {
     match kind {
@@ -21,11 +21,11 @@ pub fn paper_value(kind: ProfileKind) -> Option<(f64, f64)> {
 /// How Table 1 is computed.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Settings {
-    /// Sampling period of the minimal altitude [s].
+    /// Sampling period of the minimal altitude \[s\].
     pub ts: f64,
-    /// Window of the minimal altitude [s] (the paper's plots span 4 s).
+    /// Window of the minimal altitude \[s\] (the paper's plots span 4 s).
     pub window: f64,
-    /// Step of the open-loop plant run for the energy [s].
+    /// Step of the open-loop plant run for the energy \[s\].
     pub energy_dt: f64,
 }
 
@@ -46,19 +46,19 @@ pub struct Row {
     pub profile: String,
     /// Its beta, if it has one.
     pub beta: Option<f64>,
-    /// Descent duration [s] (eq 58: its first zero).
+    /// Descent duration \[s\] (eq 58: its first zero).
     pub duration: f64,
-    /// Time to z - h_end < 0.01 m [s].
+    /// Time to z - h_end < 0.01 m \[s\].
     pub landing_time: f64,
-    /// Minimal height above h_end in the window [m].
+    /// Minimal height above h_end in the window \[m\].
     pub minimal_altitude: f64,
-    /// Energy [J] until touchdown (eq 58, which lands only at its first zero: until z < 0.01 m).
+    /// Energy \[J\] until touchdown (eq 58, which lands only at its first zero: until z < 0.01 m).
     pub energy: f64,
-    /// The time [s] over which `energy` is counted: the duration (eq 58: the landing time).
+    /// The time \[s\] over which `energy` is counted: the duration (eq 58: the landing time).
     pub energy_span: f64,
-    /// The paper's landing time [s].
+    /// The paper's landing time \[s\].
     pub paper_landing_time: Option<f64>,
-    /// The paper's minimal altitude [m].
+    /// The paper's minimal altitude \[m\].
     pub paper_minimal_altitude: Option<f64>,
 }
 

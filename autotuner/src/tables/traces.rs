@@ -30,7 +30,7 @@ pub fn reference_csv(
     Ok(s)
 }
 
-/// The plant from (`z0`, `vz0`) under a thrust table: the command `thrust[k]` [N] is held over
+/// The plant from (`z0`, `vz0`) under a thrust table: the command `thrust[k]` \[N\] is held over
 /// [k dt, (k+1) dt]. CSV `t,z,vz,az,thrust,omega,power,energy,on_ground,touchdown_speed`, the
 /// first row the initial state and one row after each step.
 pub fn plant_csv(vehicle: &Vehicle, z0: f64, vz0: f64, thrust: &[f64], dt: f64) -> landing::Result<String> {
@@ -52,7 +52,7 @@ pub fn plant_csv(vehicle: &Vehicle, z0: f64, vz0: f64, thrust: &[f64], dt: f64) 
     Ok(s)
 }
 
-/// The sensing chain of `config` started at the first row of `states` (z [m], vz [m/s], az
+/// The sensing chain of `config` started at the first row of `states` (z \[m\], vz [m/s], az
 /// [m/s^2]) and stepped once per row (the row's z and az held over the sample). CSV
 /// `t,z_sonar,az_imu,z_est,vz_est`, the first row the initial output and one row after each
 /// step, at `t = k config.sample_time`.
@@ -106,7 +106,7 @@ pub fn parse_state_table(text: &str) -> Result<Vec<[f64; 3]>, String> {
     Ok(out)
 }
 
-/// Reads a thrust table: one value [N] per line (or the last comma-separated field of each
+/// Reads a thrust table: one value \[N\] per line (or the last comma-separated field of each
 /// line); blank lines, `#` comments and a non-numeric header line are skipped.
 pub fn parse_thrust_table(text: &str) -> Result<Vec<f64>, String> {
     let mut out = Vec::new();

@@ -24,7 +24,7 @@
 //! margin kept for attitude control. Its energy cost is negligible (rotor power is smooth in
 //! thrust: a 10 % RMS jitter adds about 0.4 % power), so energy would not bound the gains;
 //! the jitter itself does. `chatter` is the RMS period-to-period change of the feedback part of
-//! the command, `thrust_cmd - feedforward` [N] (the feedforward's planned steps are not noise);
+//! the command, `thrust_cmd - feedforward` \[N\] (the feedforward's planned steps are not noise);
 //! normalised by the hover thrust it is a fraction, and [`CHATTER_WEIGHT`] prices it.
 //!
 //! The metric is the scenario's ISE, IAE or ITAE of z_ref - z. Section 4 asks for no overshoot

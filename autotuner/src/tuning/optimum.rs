@@ -22,7 +22,7 @@ pub fn usable_vehicle(s: &Scenario) -> Vehicle {
     }
 }
 
-/// The first time [s] after the start of `profile`'s descent at which it is within
+/// The first time \[s\] after the start of `profile`'s descent at which it is within
 /// [`SETTLING_BAND`] of its end (it descends monotonically).
 fn time_to_band(profile: &dyn Profile) -> f64 {
     let (mut lo, mut hi) = (0.0, profile.duration());
@@ -42,14 +42,14 @@ fn descent(s: &Scenario) -> Result<Descent> {
     Ok(Descent::new(s.h_start, s.h_end, 0.0)?)
 }
 
-/// The least rotor energy [J] with which the run's true vehicle could reach h_end + 1 cm from
+/// The least rotor energy \[J\] with which the run's true vehicle could reach h_end + 1 cm from
 /// rest at h_start (the energy-optimal landing with its usable thrust).
 pub fn optimum_energy(s: &Scenario) -> Result<f64> {
     let p = EnergyOptimal::new(&usable_vehicle(s), descent(s)?, None, None)?;
     Ok(p.energy_until(time_to_band(&p)))
 }
 
-/// The least time [s] in which the run's true vehicle could reach h_end + 1 cm from rest at
+/// The least time \[s\] in which the run's true vehicle could reach h_end + 1 cm from rest at
 /// h_start (the minimum-time landing with its usable thrust).
 pub fn minimum_time(s: &Scenario) -> Result<f64> {
     let p = MinimumTime::new(&usable_vehicle(s), descent(s)?)?;

@@ -25,9 +25,9 @@ pub struct HeldOutScore {
     pub worst: f64,
     /// CVaR of the run costs (the tuning's alpha).
     pub cvar: f64,
-    /// Worst undershoot below h_end [m].
+    /// Worst undershoot below h_end \[m\].
     pub undershoot: f64,
-    /// Longest time on the thrust limits [s].
+    /// Longest time on the thrust limits \[s\].
     pub saturation_time: f64,
     /// Cost on the nominal scenario (its noise seeds).
     pub nominal_cost: f64,
@@ -47,12 +47,12 @@ pub struct LandingScore {
     pub crashes: usize,
     /// Runs that never came within 1 cm of h_end.
     pub not_landed: usize,
-    /// The deepest undershoot below h_end [m].
+    /// The deepest undershoot below h_end \[m\].
     pub worst_undershoot_m: f64,
-    /// Mean time from the start of the descent to 1 cm above h_end [s] (over the runs that
+    /// Mean time from the start of the descent to 1 cm above h_end \[s\] (over the runs that
     /// landed without a crash, as the three means below).
     pub mean_landing_time_s: Option<f64>,
-    /// Mean rotor energy of the descent, from its start to 1 cm above h_end [J].
+    /// Mean rotor energy of the descent, from its start to 1 cm above h_end \[J\].
     pub mean_energy_j: Option<f64>,
     /// Mean of each run's descent energy over the least its true vehicle needs (the
     /// energy-optimal landing with its usable thrust, [`crate::optimum::optimum_energy`]).
@@ -207,7 +207,7 @@ pub struct ReserveCurve {
     pub profile: ProfileKind,
     /// The gains flown.
     pub gains: Gains,
-    /// The undershoot tolerated (a crash beyond it) [m].
+    /// The undershoot tolerated (a crash beyond it) \[m\].
     pub undershoot_tolerance_m: f64,
     /// One point per reserve.
     pub points: Vec<ReservePoint>,

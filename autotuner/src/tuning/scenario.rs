@@ -34,7 +34,7 @@ pub const MAX_NOISE_SEEDS: usize = 1000;
 /// (`totalThrustMaxRelative = 0.92`; the rest is kept for attitude control).
 pub const PARROT_THRUST_MARGIN: f64 = 0.92;
 
-/// Undershoot tolerated without penalty in the realistic loop [m]: 2 cm. Hovering at 0.5 m on
+/// Undershoot tolerated without penalty in the realistic loop \[m\]: 2 cm. Hovering at 0.5 m on
 /// the sensing chain's estimate, the vehicle wanders by about +-1 cm with any reasonable gains
 /// (the estimator's error: Table 2's minimum-energy gains dip 1.1 cm below 0.5 m after the
 /// descent is over), so the ideal loop's 1 cm would price the noise, not the landing.
@@ -109,7 +109,7 @@ impl LoopStructure {
         guidance: GuidanceMode::OpenLoop,
     };
 
-    /// The control law in one line: thrust [N] from e = z_ref - z [m], its integral and vz [m/s].
+    /// The control law in one line: thrust \[N\] from e = z_ref - z \[m\], its integral and vz [m/s].
     pub fn law(&self) -> String {
         let ff = match self.feedforward {
             Feedforward::Hover => "m g",
@@ -201,21 +201,21 @@ pub struct Scenario {
     pub profile: ProfileKind,
     /// The profile's beta (None: the profile's default).
     pub beta: Option<f64>,
-    /// The velocity-penalized landing duration [s] (None: the optimum).
+    /// The velocity-penalized landing duration \[s\] (None: the optimum).
     pub t_land: Option<f64>,
-    /// Hover altitude before the descent [m] (2 m).
+    /// Hover altitude before the descent \[m\] (2 m).
     pub h_start: f64,
-    /// Altitude at the end of the descent [m] (0.5 m, as in Section 9; 0: a landing).
+    /// Altitude at the end of the descent \[m\] (0.5 m, as in Section 9; 0: a landing).
     pub h_end: f64,
-    /// Start of the descent [s] (1 s).
+    /// Start of the descent \[s\] (1 s).
     pub t_start: f64,
-    /// Time simulated after the profile ends [s] (2 s).
+    /// Time simulated after the profile ends \[s\] (2 s).
     pub tail: f64,
-    /// The run's length [s]; None: `t_start + duration + tail`.
+    /// The run's length \[s\]; None: `t_start + duration + tail`.
     pub horizon: Option<f64>,
-    /// Controller period and communication step [s] (0.005 s, 200 Hz as the Simulink model).
+    /// Controller period and communication step \[s\] (0.005 s, 200 Hz as the Simulink model).
     pub dt: f64,
-    /// Undershoot below `h_end` tolerated without penalty [m] (ideal loop: 0.01 m, Table 1's
+    /// Undershoot below `h_end` tolerated without penalty \[m\] (ideal loop: 0.01 m, Table 1's
     /// threshold; realistic loop: [`REALISTIC_UNDERSHOOT_TOLERANCE`]).
     pub undershoot_tolerance: f64,
     /// Weight of the feedback effort, the integral of (thrust_cmd - feedforward)^2 [N^2 s], added
@@ -353,7 +353,7 @@ impl Scenario {
         (0..n as u64).map(move |i| first.wrapping_add(i))
     }
 
-    /// The controller's upper thrust limit [N]: `thrust_margin` x the nominal vehicle's T_max
+    /// The controller's upper thrust limit \[N\]: `thrust_margin` x the nominal vehicle's T_max
     /// (the controller knows the nominal vehicle, not the plant's payload or battery state).
     pub fn thrust_limit(&self) -> f64 {
         self.thrust_margin * self.vehicle.thrust_max()
@@ -376,7 +376,7 @@ impl Scenario {
         self.plant.unwrap_or(self.vehicle)
     }
 
-    /// What the guidance knows of the measurements: their delay [periods] and the
+    /// What the guidance knows of the measurements: their delay \[periods\] and the
     /// accelerometer's noise per sample [m/s^2] (at least [`EXACT_ACCEL_NOISE`]).
     pub fn guidance_sensing(&self) -> (usize, f64) {
         match self.sensing {
@@ -572,7 +572,7 @@ impl Scenario {
         )?)
     }
 
-    /// How long the landing is planned to take [s]: the open-loop profile's duration, or the
+    /// How long the landing is planned to take \[s\]: the open-loop profile's duration, or the
     /// guidance's plan for the nominal vehicle ([`Guidance::planned_duration`]).
     pub fn duration(&self) -> Result<f64> {
         Ok(match self.guidance {
@@ -581,7 +581,7 @@ impl Scenario {
         })
     }
 
-    /// The run's length [s] for a profile lasting `duration` [s].
+    /// The run's length \[s\] for a profile lasting `duration` \[s\].
     pub fn horizon_for(&self, duration: f64) -> f64 {
         self.horizon.unwrap_or(self.t_start + duration + self.tail)
     }

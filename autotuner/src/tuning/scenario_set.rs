@@ -8,10 +8,10 @@
 //! - mass `m (1 + d_m)` (a payload, default d_m in [-0.1, 0.1]),
 //! - `omega_max (1 + d_w)` (battery sag: the same command spins the rotors slower, default d_w in
 //!   [-0.15, 0], i.e. up to 28 % less thrust),
-//! - motor time constant `tau_motor` [s] (default [0, 0.03]: the Simulink model's static map up
+//! - motor time constant `tau_motor` \[s\] (default [0, 0.03]: the Simulink model's static map up
 //!   to a 30 ms lag),
 //!
-//! and the sensing chain gets sonar noise [m] (default [0.01, 0.03]) and accelerometer noise
+//! and the sensing chain gets sonar noise \[m\] (default [0.01, 0.03]) and accelerometer noise
 //! [m/s^2] (default [0.2, 0.35]) around the defaults of [`landing::SensorConfig`].
 //!
 //! Draws are a Latin hypercube (every range cut into `samples` strata, each stratum used once,
@@ -35,9 +35,9 @@ pub struct Ranges {
     pub mass: [f64; 2],
     /// Relative change of the plant's omega_max (battery sag), in [-0.5, 0.5].
     pub omega_max: [f64; 2],
-    /// The plant's motor time constant [s], in [0, 0.2].
+    /// The plant's motor time constant \[s\], in [0, 0.2].
     pub tau_motor: [f64; 2],
-    /// Sonar noise standard deviation [m], in [0, 1].
+    /// Sonar noise standard deviation \[m\], in [0, 1].
     pub sonar_noise: [f64; 2],
     /// Accelerometer noise standard deviation per sample [m/s^2], in [0, 10].
     pub accel_noise: [f64; 2],

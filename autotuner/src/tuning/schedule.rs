@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 /// One grid point: the start altitude and the gains tuned there.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Point {
-    /// Start altitude [m].
+    /// Start altitude \[m\].
     pub h_start: f64,
     /// The gains tuned there.
     pub gains: Gains,
@@ -30,7 +30,7 @@ pub struct Point {
 /// The interpolation checked at a midpoint between two grid points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MidpointCheck {
-    /// Start altitude [m].
+    /// Start altitude \[m\].
     pub h_start: f64,
     /// The interpolated gains.
     pub interpolated: Gains,
@@ -67,7 +67,7 @@ fn lerp(a: f64, b: f64, w: f64) -> f64 {
 }
 
 impl Schedule {
-    /// The gains at start altitude `h` [m]: linear between grid points, the end points' gains
+    /// The gains at start altitude `h` \[m\]: linear between grid points, the end points' gains
     /// outside the grid.
     ///
     /// # Panics
@@ -102,7 +102,7 @@ impl Schedule {
     }
 }
 
-/// The start altitudes `lo, lo + step, ..., hi` [m] (hi included when on the grid).
+/// The start altitudes `lo, lo + step, ..., hi` \[m\] (hi included when on the grid).
 pub fn altitudes(lo: f64, hi: f64, step: f64) -> Result<Vec<f64>> {
     if !(lo.is_finite() && hi.is_finite() && step.is_finite() && step > 0.0 && lo < hi) {
         return Err(Error::invalid(

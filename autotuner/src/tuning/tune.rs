@@ -140,7 +140,7 @@ impl Default for Bounds {
 /// ranges.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Px4Space {
-    /// Vehicle mass m [kg].
+    /// Vehicle mass m \[kg\].
     pub mass: f64,
     /// MPC_Z_P [1/s] (PX4's documented range, [0, 1.5]: searched linearly).
     pub z_p: Interval,
@@ -149,7 +149,7 @@ pub struct Px4Space {
 }
 
 impl Px4Space {
-    /// PX4's documented ranges for a vehicle of `mass` [kg].
+    /// PX4's documented ranges for a vehicle of `mass` \[kg\].
     pub fn documented(mass: f64) -> Self {
         let (zl, zh) = crate::export::MPC_Z_P_RANGE;
         let (vl, vh) = crate::export::MPC_Z_VEL_P_ACC_RANGE;
@@ -371,7 +371,7 @@ pub struct TuneResult {
     pub runs: Vec<StartOutcome>,
     /// Closed-loop evaluations spent.
     pub evaluations: u64,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_time_s: f64,
 }
 

@@ -6,16 +6,16 @@ use crate::vehicle::Vehicle;
 /// The vehicle as the guidance estimates it, for one replanning.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Capability {
-    /// Mass [kg]: the learned hover thrust / g.
+    /// Mass \[kg\]: the learned hover thrust / g.
     pub mass: f64,
     /// Gravitational acceleration [m/s^2].
     pub g: f64,
-    /// The least thrust the rotors give [N] (omega_min).
+    /// The least thrust the rotors give \[N\] (omega_min).
     pub thrust_min: f64,
-    /// The thrust a plan may use [N]: `thrust_reserve` x [`Capability::thrust_full`], so that
+    /// The thrust a plan may use \[N\]: `thrust_reserve` x [`Capability::thrust_full`], so that
     /// feedback keeps authority.
     pub thrust_plan: f64,
-    /// The thrust the vehicle is estimated to have [N]: the learned ceiling, at most what the
+    /// The thrust the vehicle is estimated to have \[N\]: the learned ceiling, at most what the
     /// altitude loop may command. Only a landing that cannot be made otherwise uses more than
     /// [`Capability::thrust_plan`].
     pub thrust_full: f64,
@@ -37,7 +37,7 @@ impl Capability {
         self.thrust_full / self.mass - self.g
     }
 
-    /// The thrust [N] that gives vertical acceleration `az` [m/s^2]: m (az + g).
+    /// The thrust \[N\] that gives vertical acceleration `az` [m/s^2]: m (az + g).
     pub fn thrust_for(&self, az: f64) -> f64 {
         self.mass * (az + self.g)
     }

@@ -20,19 +20,19 @@ use crate::error::{Error, Result};
 /// The tuning of the ceiling learner.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CeilingConfig {
-    /// The most the altitude loop may command [N]: the ceiling before anything is learned,
+    /// The most the altitude loop may command \[N\]: the ceiling before anything is learned,
     /// and its upper bound.
     pub thrust_max: f64,
-    /// The slowest motor time constant allowed for [s] (0.03 s: the slowest motors of the
+    /// The slowest motor time constant allowed for \[s\] (0.03 s: the slowest motors of the
     /// robust scenario set).
     pub tau_max: f64,
-    /// Low-pass time constant of both signals [s] (0.02 s: four periods, which takes the
+    /// Low-pass time constant of both signals \[s\] (0.02 s: four periods, which takes the
     /// accelerometer's noise from 0.0186 N to about 0.0066 N for the Rolling Spider).
     pub filter: f64,
     /// Shortfall threshold [standard deviations of the filtered delivered thrust] (5: at 3,
     /// noise alone lowered the ceiling in about one landing in twenty of the realistic loop).
     pub gate: f64,
-    /// How long the shortfall must last [s] (0.03 s, six periods).
+    /// How long the shortfall must last \[s\] (0.03 s, six periods).
     pub hold: f64,
     /// Only a command this many times the hover thrust or more can reveal a ceiling (1.1: a
     /// vehicle that hovers has at least that).
@@ -44,7 +44,7 @@ pub struct CeilingConfig {
 }
 
 impl CeilingConfig {
-    /// The defaults listed on the fields for a loop that may command `thrust_max` [N], with
+    /// The defaults listed on the fields for a loop that may command `thrust_max` \[N\], with
     /// accelerometer noise `accel_noise` [m/s^2], on rotors of `thrust_per_omega2`.
     pub fn new(thrust_max: f64, accel_noise: f64, thrust_per_omega2: f64) -> Self {
         CeilingConfig {
@@ -87,15 +87,15 @@ impl CeilingConfig {
 /// The learner's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThrustCeiling {
-    /// The estimated ceiling [N].
+    /// The estimated ceiling \[N\].
     pub ceiling: f64,
     /// The commanded rotor speed through the slowest allowed motor lag [rad/s].
     pub lagged: f64,
-    /// The least thrust a motor within the allowed lag delivers, low-passed [N].
+    /// The least thrust a motor within the allowed lag delivers, low-passed \[N\].
     pub expected: f64,
-    /// The delivered thrust, low-passed [N].
+    /// The delivered thrust, low-passed \[N\].
     pub delivered: f64,
-    /// How long the shortfall has lasted [s].
+    /// How long the shortfall has lasted \[s\].
     pub short_for: f64,
     /// The command is on the ceiling: the ceiling follows the delivered thrust.
     pub saturated: bool,
@@ -106,7 +106,7 @@ const RAISE_GATE: f64 = 2.0;
 
 impl ThrustCeiling {
     /// Nothing learned: the ceiling is what the loop may command; the filters start at the
-    /// hover thrust `hover` [N] (the vehicle starts hovering).
+    /// hover thrust `hover` \[N\] (the vehicle starts hovering).
     pub fn new(config: &CeilingConfig, hover: f64) -> Self {
         ThrustCeiling {
             ceiling: config.thrust_max,
@@ -118,8 +118,8 @@ impl ThrustCeiling {
         }
     }
 
-    /// One period `dt` [s] with the command `thrust` [N] that produced the measured
-    /// acceleration `accel` [m/s^2], the learned hover thrust `theta` [N] and gravity `g`;
+    /// One period `dt` \[s\] with the command `thrust` \[N\] that produced the measured
+    /// acceleration `accel` [m/s^2], the learned hover thrust `theta` \[N\] and gravity `g`;
     /// `learn`: whether the ceiling may change (the filters always run). Returns true when the
     /// ceiling was lowered.
     pub fn step(

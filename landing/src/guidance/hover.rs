@@ -1,6 +1,6 @@
 //! The hover-thrust estimator: what the vehicle weighs, learned in flight.
 //!
-//! A one-state Kalman filter on the hover thrust theta [N], the structure of PX4's
+//! A one-state Kalman filter on the hover thrust theta \[N\], the structure of PX4's
 //! `mc_hover_thrust_estimator` (`ZeroOrderHoverThrustEkf`, PX4 v1.14; facts from its source and
 //! parameter file, our own code). The state is constant up to process noise; the measurement is
 //! the vertical acceleration, which the thrust T applied with the hover thrust theta predicts:
@@ -42,9 +42,9 @@ pub const PX4_VZ_THRESHOLD: f64 = 2.0;
 /// The estimator's tuning, in newtons; [`HoverConfig::px4`] gives PX4's defaults for a vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoverConfig {
-    /// The prior: the hover thrust assumed before any measurement [N] (the nominal m g).
+    /// The prior: the hover thrust assumed before any measurement \[N\] (the nominal m g).
     pub prior: f64,
-    /// 1-sigma uncertainty of the prior [N].
+    /// 1-sigma uncertainty of the prior \[N\].
     pub sigma0: f64,
     /// Process noise [N/s].
     pub process_noise: f64,
@@ -52,13 +52,13 @@ pub struct HoverConfig {
     pub accel_noise: f64,
     /// Innovation gate [standard deviations].
     pub gate: f64,
-    /// The estimate is kept within prior +- range [N].
+    /// The estimate is kept within prior +- range \[N\].
     pub range: f64,
 }
 
 impl HoverConfig {
     /// PX4's defaults for a vehicle of nominal hover thrust `prior` and largest thrust
-    /// `thrust_max` [N] (PX4 normalises by it), with accelerometer noise `accel_noise`.
+    /// `thrust_max` \[N\] (PX4 normalises by it), with accelerometer noise `accel_noise`.
     pub fn px4(prior: f64, thrust_max: f64, accel_noise: f64) -> Self {
         HoverConfig {
             prior,
@@ -119,7 +119,7 @@ pub enum Fusion {
 /// The estimate and its variance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoverThrust {
-    /// The hover thrust estimate theta [N].
+    /// The hover thrust estimate theta \[N\].
     pub theta: f64,
     /// Its variance P [N^2].
     pub variance: f64,
@@ -134,8 +134,8 @@ impl HoverThrust {
         }
     }
 
-    /// One sample period `dt` [s]: the process noise, then the measurement `accel` [m/s^2] of
-    /// the thrust `thrust` [N] applied (None: no measurement fused this period).
+    /// One sample period `dt` \[s\]: the process noise, then the measurement `accel` [m/s^2] of
+    /// the thrust `thrust` \[N\] applied (None: no measurement fused this period).
     pub fn step(&mut self, config: &HoverConfig, g: f64, dt: f64, measured: Option<(f64, f64)>) -> Option<Fusion> {
         let q = config.process_noise * dt;
         self.variance += q * q;

@@ -67,11 +67,11 @@ pub fn default_reserve(kind: ProfileKind) -> f64 {
     }
 }
 
-/// Within this height above h_end [m] (and slower than 10 times it per second) the descent
+/// Within this height above h_end \[m\] (and slower than 10 times it per second) the descent
 /// is over: 5 mm, below the sonar's noise.
 pub const ARRIVED: f64 = 0.005;
 
-/// The largest sensor delay the guidance compensates [periods].
+/// The largest sensor delay the guidance compensates \[periods\].
 pub const MAX_DELAY: usize = 1000;
 
 /// The guidance's parameters.
@@ -88,24 +88,24 @@ pub struct GuidanceConfig {
     pub vehicle: Vehicle,
     /// The share of the estimated thrust a plan may use, in (0, 1].
     pub thrust_reserve: f64,
-    /// Controller period [s].
+    /// Controller period \[s\].
     pub sample_time: f64,
-    /// The sensing chain's delay [periods]: the estimate at t describes the plant at
+    /// The sensing chain's delay \[periods\]: the estimate at t describes the plant at
     /// t - delay x sample_time (0: exact, current measurements).
     pub delay: usize,
-    /// How far ahead of the reference's time the feedforward thrust is sampled [periods]: 1.5,
+    /// How far ahead of the reference's time the feedforward thrust is sampled \[periods\]: 1.5,
     /// the controller's computation delay (its command acts from the next period on) and half
     /// the zero-order hold of the period it is held over.
     pub lead: f64,
     /// The hover-thrust estimator.
     pub hover: HoverConfig,
-    /// The thrust-ceiling learner (its `thrust_max`: the most the loop may command [N]).
+    /// The thrust-ceiling learner (its `thrust_max`: the most the loop may command \[N\]).
     pub ceiling: CeilingConfig,
 }
 
 impl GuidanceConfig {
     /// The defaults for `profile` over `descent` on `vehicle`, with a loop that may command
-    /// `thrust_max` [N] and an accelerometer of noise `accel_noise` [m/s^2] per 5 ms sample:
+    /// `thrust_max` \[N\] and an accelerometer of noise `accel_noise` [m/s^2] per 5 ms sample:
     /// [`default_reserve`], a one-period delay, PX4's hover-estimator defaults and
     /// [`CeilingConfig::new`].
     pub fn new(
@@ -182,13 +182,13 @@ impl GuidanceConfig {
 /// What the guidance reads every period.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GuidanceInputs {
-    /// Estimated altitude z_est [m].
+    /// Estimated altitude z_est \[m\].
     pub z_est: f64,
     /// Estimated vertical velocity vz_est [m/s].
     pub vz_est: f64,
     /// Measured vertical acceleration (the accelerometer, delayed like the estimate) [m/s^2].
     pub az_meas: f64,
-    /// The thrust command the controller applies now [N].
+    /// The thrust command the controller applies now \[N\].
     pub thrust_cmd: f64,
 }
 
@@ -212,11 +212,11 @@ pub struct GuidanceOutput {
     pub phase: Phase,
     /// How the last replanning went (None outside the descent).
     pub outcome: Option<Outcome>,
-    /// The learned hover thrust [N].
+    /// The learned hover thrust \[N\].
     pub hover_thrust: f64,
-    /// The learned thrust ceiling [N].
+    /// The learned thrust ceiling \[N\].
     pub thrust_ceiling: f64,
-    /// The time the current plan lands [s] (absolute; NaN outside the descent).
+    /// The time the current plan lands \[s\] (absolute; NaN outside the descent).
     pub plan_end: f64,
     /// Periods in which no landing was possible with the estimated thrust.
     pub infeasible_periods: u64,
@@ -229,27 +229,27 @@ pub struct GuidanceOutput {
 pub enum Notice {
     /// No landing is possible with the estimated thrust from this state: maximum braking.
     Infeasible {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
-        /// Estimated height above h_end [m].
+        /// Estimated height above h_end \[m\].
         z: f64,
         /// Estimated vertical velocity [m/s].
         vz: f64,
-        /// The estimated ceiling [N].
+        /// The estimated ceiling \[N\].
         ceiling: f64,
     },
     /// The hover-thrust estimate left its physical bounds and was clamped.
     HoverClamped {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
-        /// The clamped estimate [N].
+        /// The clamped estimate \[N\].
         theta: f64,
     },
     /// The ceiling was first lowered.
     CeilingLowered {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
-        /// The new ceiling [N].
+        /// The new ceiling \[N\].
         ceiling: f64,
     },
 }
@@ -285,7 +285,7 @@ pub struct Guidance {
     commands: VecDeque<f64>,
     phase: Phase,
     shape: Option<Shape>,
-    /// The plan and its anchor time [s].
+    /// The plan and its anchor time \[s\].
     plan: Option<(Plan, f64)>,
     out: GuidanceOutput,
     /// Which notices have been raised (infeasible, hover clamped, ceiling lowered).
@@ -346,7 +346,7 @@ impl Guidance {
         std::mem::take(&mut self.notices)
     }
 
-    /// The duration [s] of the landing planned for the vehicle assumed before anything is
+    /// The duration \[s\] of the landing planned for the vehicle assumed before anything is
     /// learned, from rest at h_start: what a vehicle that flies its plan exactly takes until
     /// the guidance holds h_end (the plan's touchdown, or its arrival within [`ARRIVED`] of
     /// h_end where it creeps in slowly: eq 58 reaches the ground only long after).
@@ -553,7 +553,7 @@ impl Guidance {
         self.hold(self.config.descent.h_end, Phase::Landed)
     }
 
-    /// Holding altitude `z` [m] with the learned hover thrust.
+    /// Holding altitude `z` \[m\] with the learned hover thrust.
     fn hold(&self, z: f64, phase: Phase) -> GuidanceOutput {
         GuidanceOutput {
             sample: Sample {

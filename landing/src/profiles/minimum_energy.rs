@@ -39,7 +39,7 @@ impl FalseZero {
         }
     }
 
-    /// Touchdown time pi/psi [s].
+    /// Touchdown time pi/psi \[s\].
     pub(crate) fn touchdown(&self) -> f64 {
         PI / self.psi
     }

@@ -42,7 +42,7 @@ impl MinimumTime {
         })
     }
 
-    /// Switching time t_s [s] after the start of the descent (eq 34).
+    /// Switching time t_s \[s\] after the start of the descent (eq 34).
     pub fn switch_time(&self) -> f64 {
         self.t_s
     }

@@ -24,21 +24,21 @@ use crate::vehicle::Vehicle;
 use std::fmt;
 use std::str::FromStr;
 
-/// The highest altitude a descent may start from [m]: the model keeps the air density constant
+/// The highest altitude a descent may start from \[m\]: the model keeps the air density constant
 /// (eq 16), which is no longer true kilometres up.
 pub const MAX_ALTITUDE: f64 = 10_000.0;
 
-/// The smallest height a descent may lose [m].
+/// The smallest height a descent may lose \[m\].
 pub const MIN_HEIGHT: f64 = 1e-3;
 
 /// Where and when a descent happens.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Descent {
-    /// Altitude before the descent [m].
+    /// Altitude before the descent \[m\].
     pub h_start: f64,
-    /// Altitude after the descent [m] (0: a landing on the ground).
+    /// Altitude after the descent \[m\] (0: a landing on the ground).
     pub h_end: f64,
-    /// Start of the descent [s]; `h_start` is held before it.
+    /// Start of the descent \[s\]; `h_start` is held before it.
     pub t_start: f64,
 }
 
@@ -78,12 +78,12 @@ impl Descent {
         Self::new(self.h_start, self.h_end, self.t_start)
     }
 
-    /// A landing from `h` [m] to the ground, starting at once.
+    /// A landing from `h` \[m\] to the ground, starting at once.
     pub fn landing(h: f64) -> Result<Self> {
         Self::new(h, 0.0, 0.0)
     }
 
-    /// The height to lose, h = h_start - h_end [m].
+    /// The height to lose, h = h_start - h_end \[m\].
     pub fn height(&self) -> f64 {
         self.h_start - self.h_end
     }
@@ -92,7 +92,7 @@ impl Descent {
 /// Altitude, velocity and acceleration relative to the end of the descent, at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Kinematics {
-    /// Height above `h_end` [m].
+    /// Height above `h_end` \[m\].
     pub z: f64,
     /// Vertical velocity [m/s].
     pub vz: f64,
@@ -103,13 +103,13 @@ pub struct Kinematics {
 /// One sample of a profile in absolute terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Altitude reference z_ref [m].
+    /// Altitude reference z_ref \[m\].
     pub z: f64,
     /// Velocity reference [m/s].
     pub vz: f64,
     /// Acceleration reference [m/s^2].
     pub az: f64,
-    /// Feedforward thrust m (az + g) [N].
+    /// Feedforward thrust m (az + g) \[N\].
     pub thrust_ff: f64,
     /// The descent is over (t >= t_start + duration).
     pub landed: bool,
@@ -184,7 +184,7 @@ impl FromStr for ProfileKind {
 pub struct ProfileOptions {
     /// The weight beta of the energy term (minimum-energy and velocity-penalized profiles).
     pub beta: Option<f64>,
-    /// The landing duration t_f [s] (velocity-penalized and energy-optimal profiles).
+    /// The landing duration t_f \[s\] (velocity-penalized and energy-optimal profiles).
     pub t_land: Option<f64>,
     /// The largest touchdown speed [m/s] (energy-optimal profile only; default 0: at rest).
     pub v_touchdown: Option<f64>,
@@ -198,14 +198,14 @@ pub trait Profile: Send + Sync + fmt::Debug {
     fn descent(&self) -> &Descent;
     /// The vehicle it was computed for.
     fn vehicle(&self) -> &Vehicle;
-    /// Duration of the descent [s].
+    /// Duration of the descent \[s\].
     fn duration(&self) -> f64;
     /// The beta in use, for the profiles that have one.
     fn beta(&self) -> Option<f64>;
     /// Kinematics at `s` seconds into the descent, `0 <= s <= duration`.
     fn relative(&self, s: f64) -> Kinematics;
 
-    /// The profile at absolute time `t` [s], holding `h_start` before and `h_end` after.
+    /// The profile at absolute time `t` \[s\], holding `h_start` before and `h_end` after.
     fn sample(&self, t: f64) -> Sample {
         let d = self.descent();
         let s = t - d.t_start;
@@ -312,7 +312,7 @@ pub(crate) fn check_accel_bounds(vehicle: &Vehicle, what: &str, az_min: f64, az_
     Ok(())
 }
 
-/// The longest descent a profile may take [s] (a day): beyond it the parameters are absurd.
+/// The longest descent a profile may take \[s\] (a day): beyond it the parameters are absurd.
 pub const MAX_DURATION: f64 = 86_400.0;
 
 /// `Ok(duration)` if it is finite, positive and at most [`MAX_DURATION`].

@@ -53,7 +53,7 @@ impl Eq58 {
         }
     }
 
-    /// The first zero of z [s].
+    /// The first zero of z \[s\].
     pub(crate) fn first_zero(&self) -> f64 {
         (PI - (self.gamma / self.psi).atan()) / self.gamma
     }

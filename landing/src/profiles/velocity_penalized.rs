@@ -122,7 +122,7 @@ impl VelocityPenalized {
         Ok(profile)
     }
 
-    /// The landing time t_f [s] that minimises J alone, ignoring the thrust limit.
+    /// The landing time t_f \[s\] that minimises J alone, ignoring the thrust limit.
     pub fn free_optimum_time(vehicle: &Vehicle, h: f64, beta: f64) -> f64 {
         let alpha = vehicle.alpha();
         let k = alpha / beta.sqrt();

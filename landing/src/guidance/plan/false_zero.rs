@@ -51,7 +51,7 @@ impl FalseZeroPlan {
         (0.75 * PI + self.phi) / self.psi
     }
 
-    /// The false zero h_e [m] above h_end.
+    /// The false zero h_e \[m\] above h_end.
     pub fn false_zero(&self) -> f64 {
         self.h_e
     }

@@ -29,7 +29,7 @@ use crate::profiles::{Descent, EnergyOptimal, Kinematics, Profile};
 use crate::vehicle::Vehicle;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-/// One plan, as a function of the time `s` [s] since its anchor, z from h_end.
+/// One plan, as a function of the time `s` \[s\] since its anchor, z from h_end.
 #[derive(Debug, Clone)]
 pub enum Plan {
     /// Minimum time.
@@ -70,7 +70,7 @@ impl Plan {
         }
     }
 
-    /// Time from the anchor to touchdown at h_end [s].
+    /// Time from the anchor to touchdown at h_end \[s\].
     pub fn duration(&self) -> f64 {
         match self {
             Plan::BangBang(p) => p.t_f,
@@ -103,7 +103,7 @@ pub enum Shape {
         /// psi = 1/(sqrt 2 C^(1/4)), C = beta/alpha^2.
         psi: f64,
     },
-    /// The Euler-Poisson rate k [1/s] and the planned end time [s] (absolute).
+    /// The Euler-Poisson rate k [1/s] and the planned end time \[s\] (absolute).
     VelocityPenalized {
         /// k = alpha / sqrt(beta).
         k: f64,
@@ -304,7 +304,7 @@ fn feasible_bvp(k: f64, t: f64, z: f64, v: f64, cap: &Capability) -> Option<Bvp>
 }
 
 /// The shape of each profile for the vehicle estimated at the start of the descent, from
-/// height `h` [m] above h_end at `t_start` [s]: the parameters the open-loop profile of that
+/// height `h` \[m\] above h_end at `t_start` \[s\]: the parameters the open-loop profile of that
 /// vehicle and reserve would have.
 pub fn shape_for(
     kind: crate::profiles::ProfileKind,

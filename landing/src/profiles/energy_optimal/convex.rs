@@ -26,22 +26,22 @@ use clarabel::solver::{
 /// The solution of one transcription.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConvexSolution {
-    /// Landing time t_f [s].
+    /// Landing time t_f \[s\].
     pub t_land: f64,
-    /// Thrust [N] held on each of the N intervals.
+    /// Thrust \[N\] held on each of the N intervals.
     pub thrust: Vec<f64>,
-    /// Energy [J] of that thrust: P_max d sum u_k^(3/2), exact for the held thrust.
+    /// Energy \[J\] of that thrust: P_max d sum u_k^(3/2), exact for the held thrust.
     pub energy: f64,
-    /// Primal objective [J] at the solver's solution.
+    /// Primal objective \[J\] at the solver's solution.
     pub primal: f64,
-    /// Dual objective [J]: a lower bound on the transcription's optimum.
+    /// Dual objective \[J\]: a lower bound on the transcription's optimum.
     pub dual: f64,
     /// Interior-point iterations.
     pub iterations: u32,
 }
 
 impl ConvexSolution {
-    /// The duality gap |primal - dual| [J]: the certificate that the energy is optimal for the
+    /// The duality gap |primal - dual| \[J\]: the certificate that the energy is optimal for the
     /// transcription up to this much.
     pub fn duality_gap(&self) -> f64 {
         (self.primal - self.dual).abs()
@@ -54,7 +54,7 @@ pub const MAX_RELATIVE_GAP: f64 = 1e-6;
 /// The fewest and most intervals a transcription may use.
 pub const INTERVALS: std::ops::RangeInclusive<usize> = 10..=20_000;
 
-/// Solves the transcription with `intervals` pieces for the landing time `t_land` [s] and a
+/// Solves the transcription with `intervals` pieces for the landing time `t_land` \[s\] and a
 /// touchdown speed at most `v_touchdown` [m/s], from rest.
 pub fn solve_fixed(
     vehicle: &Vehicle,

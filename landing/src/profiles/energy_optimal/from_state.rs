@@ -38,7 +38,7 @@ const MAX_ITERATIONS: usize = 40;
 const GUESS_PRECISION: f64 = 1e-6;
 
 /// The unknowns of one solve: the rotor law (w0 [rad/s], w1 [rad/s^2]) and the landing time
-/// t_f [s] after the start.
+/// t_f \[s\] after the start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Unknowns {
     pub(super) w0: f64,
@@ -50,13 +50,13 @@ pub(super) struct Unknowns {
 #[derive(Debug, Clone, Copy)]
 struct Problem {
     model: Model,
-    /// Height to lose [m].
+    /// Height to lose \[m\].
     h: f64,
     /// Start velocity [m/s].
     v0: f64,
     /// Touchdown speed [m/s].
     v_td: f64,
-    /// A given landing time [s]; None: free.
+    /// A given landing time \[s\]; None: free.
     t_land: Option<f64>,
 }
 
@@ -67,7 +67,7 @@ impl Problem {
         [self.h, fall, self.model.w_hover().powi(3)]
     }
 
-    /// (z miss [m], v miss [m/s], H(0)/c or t_f - t_land) of `x`, scaled.
+    /// (z miss \[m\], v miss [m/s], H(0)/c or t_f - t_land) of `x`, scaled.
     fn residual(&self, x: &Unknowns) -> [f64; 3] {
         let m = &self.model;
         let arc = Arc::from_velocity(*m, x.w0, x.w1, self.v0);
@@ -323,7 +323,7 @@ impl EnergyOptimal {
 }
 
 impl EnergyOptimal {
-    /// The numbers that make this plan (for an FMU state): the vehicle's mass [kg] and
+    /// The numbers that make this plan (for an FMU state): the vehicle's mass \[kg\] and
     /// omega_max [rad/s] (the rest is the `nominal` vehicle given back to
     /// [`EnergyOptimal::from_numbers`]), the descent (h_start, h_end, t_start), the start
     /// velocity, the rotor law (w0, w1), the landing time, the touchdown speed and 1 for a

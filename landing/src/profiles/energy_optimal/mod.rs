@@ -88,7 +88,7 @@ impl Model {
     }
 }
 
-/// Height change since the start [m], velocity [m/s] and energy [J] at one instant.
+/// Height change since the start \[m\], velocity [m/s] and energy \[J\] at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Node {
     dz: f64,
@@ -222,7 +222,7 @@ pub struct EnergyOptimal {
     t_f: f64,
 }
 
-/// The minimum time [s] to lose `h` [m] from rest and touch down at speed `v_td` [m/s]: fall
+/// The minimum time \[s\] to lose `h` \[m\] from rest and touch down at speed `v_td` [m/s]: fall
 /// at omega_min, then brake at omega_max (the bang-bang limit of (1)).
 pub fn minimum_landing_time(vehicle: &Vehicle, h: f64, v_td: f64) -> f64 {
     let a1 = vehicle.g - vehicle.accel_min();
@@ -246,7 +246,7 @@ pub fn minimum_landing_time_from(vehicle: &Vehicle, h: f64, v0: f64, v_td: f64) 
     (v_s - down) / a1 + (v_s - v_td) / a2
 }
 
-/// The speed [m/s] at which a fall at omega_min from rest reaches the ground after `h` [m]:
+/// The speed [m/s] at which a fall at omega_min from rest reaches the ground after `h` \[m\]:
 /// sqrt(2 (g - T_min/m) h). A touchdown speed this high needs no braking at all.
 pub fn free_fall_speed(vehicle: &Vehicle, h: f64) -> f64 {
     (2.0 * (vehicle.g - vehicle.accel_min()) * h).sqrt()
@@ -254,7 +254,7 @@ pub fn free_fall_speed(vehicle: &Vehicle, h: f64) -> f64 {
 
 impl EnergyOptimal {
     /// The energy-optimal landing of `descent`, touching down at `v_touchdown` [m/s] (default 0:
-    /// at rest), in the given time `t_land` [s] or (default) in the energy-optimal time.
+    /// at rest), in the given time `t_land` \[s\] or (default) in the energy-optimal time.
     pub fn new(vehicle: &Vehicle, descent: Descent, t_land: Option<f64>, v_touchdown: Option<f64>) -> Result<Self> {
         let vehicle = vehicle.validated()?;
         let descent = descent.validated()?;
@@ -406,17 +406,17 @@ impl EnergyOptimal {
         self.arc.omega(s.clamp(0.0, self.t_f))
     }
 
-    /// Total thrust [N] at `s` seconds into the descent: m alpha omega^2 (eq 14).
+    /// Total thrust \[N\] at `s` seconds into the descent: m alpha omega^2 (eq 14).
     pub fn thrust(&self, s: f64) -> f64 {
         self.vehicle.thrust_at_omega(self.omega(s))
     }
 
-    /// Rotor energy [J] of the descent, the exact integral of c omega^3.
+    /// Rotor energy \[J\] of the descent, the exact integral of c omega^3.
     pub fn energy(&self) -> f64 {
         self.energy_until(self.t_f)
     }
 
-    /// Rotor energy [J] over the first `s` seconds of the descent.
+    /// Rotor energy \[J\] over the first `s` seconds of the descent.
     pub fn energy_until(&self, s: f64) -> f64 {
         self.arc.at(s.clamp(0.0, self.t_f)).e
     }
@@ -429,7 +429,7 @@ impl EnergyOptimal {
         (k * self.arc.w1, -k * (self.arc.w0 + self.arc.w1 * s))
     }
 
-    /// The Hamiltonian c omega^3 + lambda_v (alpha omega^2 - g) + lambda_z v [W] at `s`:
+    /// The Hamiltonian c omega^3 + lambda_v (alpha omega^2 - g) + lambda_z v \[W\] at `s`:
     /// constant along the optimum, 0 when the landing time is free, and dE/dt_f otherwise.
     pub fn hamiltonian(&self, s: f64) -> f64 {
         let m = &self.arc.model;
