@@ -215,7 +215,7 @@ fn opt(v: Option<f64>, digits: usize) -> String {
 
 fn metrics_cells(m: &Metrics) -> String {
     format!(
-        "{:>10.3e} {:>8.4} {:>8.1} {:>8} {:>8} {:>8} {:>8.3} {:>9.2}",
+        "{:>10.3e} {:>8.4} {:>9.1} {:>9} {:>8} {:>8} {:>9.3} {:>9.2}",
         m.ise,
         m.peak_error,
         m.undershoot * 1e3,
@@ -227,21 +227,41 @@ fn metrics_cells(m: &Metrics) -> String {
     )
 }
 
-fn evaluation_line(label: &str, e: &Evaluation) -> String {
-    let g = e.gains;
-    let cells = match (&e.metrics, &e.error) {
-        (Some(m), _) => metrics_cells(m),
-        (None, Some(err)) => format!("run failed: {err}"),
-        (None, None) => "no metrics".into(),
-    };
-    format!(
-        "{label:<26} {:>7.3} {:>7.3} {:>6.3} {:>10.3e} {cells}",
-        g.kp, g.kd, g.ki, e.cost
-    )
+/// The gains and metrics table of `rows` (label, evaluation): a header, then a line per row,
+/// the label column as wide as its widest label.
+fn evaluation_table(rows: &[(String, &Evaluation)]) -> String {
+    let w = rows.iter().map(|(l, _)| l.len()).max().unwrap_or(0);
+    let mut s = format!(
+        "{:<w$} {:>7} {:>7} {:>6} {:>10} {:>10} {:>8} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9}\n",
+        "",
+        "Kp",
+        "Kd",
+        "Ki",
+        "cost",
+        "ISE",
+        "peak[m]",
+        "under[mm]",
+        "settle[s]",
+        "land[s]",
+        "td[m/s]",
+        "energy[J]",
+        "chat[mN]"
+    );
+    for (label, e) in rows {
+        let g = e.gains;
+        let cells = match (&e.metrics, &e.error) {
+            (Some(m), _) => metrics_cells(m),
+            (None, Some(err)) => format!("run failed: {err}"),
+            (None, None) => "no metrics".into(),
+        };
+        let _ = writeln!(
+            s,
+            "{label:<w$} {:>7.3} {:>7.3} {:>6.3} {:>10.3e} {cells}",
+            g.kp, g.kd, g.ki, e.cost
+        );
+    }
+    s
 }
-
-const HEADER: &str =
-    "                            Kp      Kd     Ki       cost        ISE  peak[m] under[mm] settle[s] land[s] td[m/s] energy[J] chat[mN]";
 
 /// The tuned-vs-Table-2 text table.
 fn format_table(t: &GainTable) -> String {
@@ -255,22 +275,15 @@ fn format_table(t: &GainTable) -> String {
             .and_then(|r| r.scenario["sensing"].as_str())
             .unwrap_or("?")
     );
-    let _ = writeln!(s, "{HEADER}");
+    let mut rows = Vec::new();
     for r in &t.profiles {
-        let _ = writeln!(
-            s,
-            "{}",
-            evaluation_line(&format!("{} (tuned)", r.profile), &r.evaluation)
-        );
+        rows.push((format!("{} (tuned)", r.profile), &r.evaluation));
         if let Some(p) = &r.paper {
-            let _ = writeln!(s, "{}", evaluation_line(&format!("{} (Table 2)", r.profile), p));
+            rows.push((format!("{} (Table 2)", r.profile), p));
         }
-        let _ = writeln!(
-            s,
-            "{}",
-            evaluation_line(&format!("{} (Simulink)", r.profile), &r.simulink)
-        );
+        rows.push((format!("{} (Simulink)", r.profile), &r.simulink));
     }
+    s.push_str(&evaluation_table(&rows));
     s
 }
 
@@ -817,10 +830,8 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
         println!("{}", json(&v)?);
         return Ok(());
     }
-    println!("{HEADER}");
-    for (k, e, _) in &out {
-        println!("{}", evaluation_line(k.as_str(), e));
-    }
+    let rows: Vec<(String, &Evaluation)> = out.iter().map(|(k, e, _)| (k.as_str().to_string(), e)).collect();
+    print!("{}", evaluation_table(&rows));
     for (_, _, v) in &out {
         if let Some(curve) = v {
             println!();

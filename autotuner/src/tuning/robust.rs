@@ -156,19 +156,26 @@ pub fn format_table(rows: &[Comparison], held_out_runs: usize) -> String {
         "Held-out validation: {held_out_runs} runs per profile (fresh draws of plant, sensors and noise, and the \
          ranges' corners)"
     );
+    let label = |profile: ProfileKind, set: &str| format!("{profile} ({set} gains)");
+    // The label column as wide as its widest label.
+    let w = rows
+        .iter()
+        .map(|r| label(r.profile, "nominal").len())
+        .max()
+        .unwrap_or(0);
     let _ = writeln!(
         s,
-        "{:<40} {:>7} {:>7} {:>10} {:>10} {:>9} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11}",
+        "{:<w$} {:>7} {:>7} {:>10} {:>10} {:>9} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11}",
         "", "Kp", "Kd", "mean", "CVaR", "under[mm]", "crashes", "land[s]", "E[J]", "E/E*", "t/t*", "nominal"
     );
     let opt = |x: Option<f64>, digits: usize| x.map_or_else(|| "-".to_string(), |v| format!("{v:.digits$}"));
     for r in rows {
-        for (label, x) in [("nominal gains", &r.nominal), ("robust gains", &r.robust)] {
+        for (set, x) in [("nominal", &r.nominal), ("robust", &r.robust)] {
             let l = &x.landing;
             let _ = writeln!(
                 s,
-                "{:<40} {:>7.3} {:>7.3} {:>10.3e} {:>10.3e} {:>9.1} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11.3e}",
-                format!("{} ({label})", r.profile),
+                "{:<w$} {:>7.3} {:>7.3} {:>10.3e} {:>10.3e} {:>9.1} {:>7} {:>9} {:>8} {:>7} {:>7} {:>11.3e}",
+                label(r.profile, set),
                 x.gains.kp,
                 x.gains.kd,
                 x.mean,
