@@ -12,7 +12,7 @@ derivative on the error, conditional-integration anti-windup and the output clam
 thrust = P_z e + I_z int(e) - D_z vz + m g (hover feedforward, derivative on the measured
 velocity, shared/NOTES.md), with the open-loop reference. test_fmpy_loop.py checks that both reproduce `autotuner simulate`
 and `autotuner evaluate`; run this file as a script to time it against `autotuner bench` (the
-ratio in the README):
+ratio in docs/performance.md):
 
     .venv/bin/python tests/fmpy_loop.py [--runs 20]
 """

@@ -161,7 +161,7 @@ def test_fmpy_runs_the_loop_with_zero_first_inputs(profile, tuned, cli, tmp_path
     _, _, nominal = autotuner_trace(cli, tmp_path, profile, gains)
     # The zero first step is a real difference: 10 ms without thrust sink the drone by about
     # 0.5 mm and start it falling at 0.1 m/s; the loop recovers, how fast depends on its gains
-    # (README: the measured differences).
+    # (docs/guide.md: the measured differences).
     apart = max(abs(a - b) for a, b in zip(got, nominal[1:]))
     print(f"{profile}: fmpy vs the tuner: largest altitude difference {apart:.3e} m")
     assert apart > 1e-5, f"fmpy vs the tuner's own run: {apart} m"

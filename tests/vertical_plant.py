@@ -1,7 +1,7 @@
 """A vertical-dynamics multirotor plant that is not ours: pythonfmu, semi-implicit Euler.
 
 `tests/test_own_plant.py` builds it with `pythonfmu build -f vertical_plant.py` and tunes it with
-`autotuner tune --plant-fmu VerticalPlant.fmu`. It meets the README's plant contract ("Bring
+`autotuner tune --plant-fmu VerticalPlant.fmu`. It meets the plant contract of docs/guide.md ("Bring
 your own plant") with the least it may: the required input `thrust_cmd` [N], outputs `z` [m],
 `vz` [m/s], `az` [m/s2] and parameter `z0` [m]; of the optional ones only the output `thrust`
 [N] and the vehicle parameters `m` [kg], `g` [m/s2] and `omega_max` [rad/s]. No rotor energy,

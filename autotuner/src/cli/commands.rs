@@ -347,7 +347,7 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
             };
             Some(format!(
                 "{name} = {x} is at the {side} bound of --{flag} [{}, {}]: this loop would go further; \
-                 see the README, \"Read this before flashing the gains\"",
+                 see docs/measurements.md, \"Read this before flashing the gains\"",
                 i.lo, i.hi
             ))
         })

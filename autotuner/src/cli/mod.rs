@@ -94,7 +94,7 @@ pub struct BackendArgs {
     pub fmu_dir: Option<std::path::PathBuf>,
     /// A plant FMU (FMI 2.0 or 3.0) to tune instead of the bundle's QuadrotorPlant: input
     /// thrust_cmd \[N\], outputs z \[m\], vz [m/s], az [m/s2], parameter z0 \[m\], the rest optional
-    /// (README, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
+    /// (docs/guide.md, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
     #[arg(long, value_name = "FILE")]
     pub plant_fmu: Option<std::path::PathBuf>,
 }
@@ -154,7 +154,7 @@ pub struct ScenarioArgs {
     #[arg(long, value_enum, default_value_t = GuidanceArg::Replan)]
     pub guidance: GuidanceArg,
     /// Share of the estimated thrust the replanning guidance plans with, in (0, 1] (the rest
-    /// is the feedback's; default: the profile's, README "Landing guidance"). With --guidance
+    /// is the feedback's; default: the profile's, docs/guidance.md). With --guidance
     /// open-loop it plans the open-loop profile for that share of the usable thrust (default:
     /// all of it, the paper's reference).
     #[arg(long)]
@@ -499,7 +499,7 @@ pub struct SspArgs {
     /// built first if needed).
     #[arg(long)]
     pub fmu_dir: Option<std::path::PathBuf>,
-    /// An FMI 2.0 plant FMU to package instead of the folder's QuadrotorPlant (README, "Bring
+    /// An FMI 2.0 plant FMU to package instead of the folder's QuadrotorPlant (docs/guide.md, "Bring
     /// your own plant").
     #[arg(long, value_name = "FILE")]
     pub plant_fmu: Option<std::path::PathBuf>,

@@ -377,7 +377,7 @@ impl VehicleVars {
 }
 
 /// The plant contract: what an FMU must have to be tuned as the plant (ours, QuadrotorPlant,
-/// has all of it; README, "Bring your own plant", has the same table). FMI 2.0 or 3.0, any
+/// has all of it; docs/guide.md, "Bring your own plant", has the same table). FMI 2.0 or 3.0, any
 /// model name. Types: Real = FMI 2.0 Real / FMI 3.0 Float64; Integer = Integer / Int32 (or an
 /// enumeration). A unit is checked when the variable (or its declared type) declares one; an
 /// undeclared unit is taken to be the contract's, with a note (pythonfmu 0.7 declares none).
@@ -508,7 +508,7 @@ impl PlantVars {
         }
         if !unitless.is_empty() {
             notes.push(format!(
-                "no unit declared on {}: taken to be the plant contract's (README, \"Bring your own plant\")",
+                "no unit declared on {}: taken to be the plant contract's (docs/guide.md, \"Bring your own plant\")",
                 unitless.join(", ")
             ));
         }
@@ -779,7 +779,7 @@ impl Model {
             // pythonfmu's binaries leave the Python C API to the host process.
             let hint = if e.contains("undefined symbol: _Py") || e.contains("undefined symbol: Py") {
                 " (the FMU runs Python, as pythonfmu's do, and needs libpython loaded into this \
-                 process: run with LD_PRELOAD=<the libpythonX.Y.so.1.0 of its Python>; README, \
+                 process: run with LD_PRELOAD=<the libpythonX.Y.so.1.0 of its Python>; docs/guide.md, \
                  \"Bring your own plant\")"
             } else {
                 ""
@@ -879,7 +879,7 @@ impl From<LoadError> for Error {
 
 impl FmuSet {
     /// Imports the four archives, checks their variables (the plant against the plant contract,
-    /// README "Bring your own plant") and instantiates each once, so that a missing or broken binary is
+    /// docs/guide.md, "Bring your own plant") and instantiates each once, so that a missing or broken binary is
     /// refused here rather than by every run. The FMI versions may differ.
     pub fn load(paths: &FmuPaths) -> std::result::Result<Self, LoadError> {
         let on = |part| move |error| LoadError { part, error };

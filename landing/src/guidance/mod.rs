@@ -55,7 +55,7 @@ use std::collections::VecDeque;
 /// The share of the estimated thrust a plan of `kind` uses by default (the rest is the
 /// feedback's), chosen by measurement: the largest reserve, in steps of 0.05, with which the
 /// tuned gains land every validation run of the tuner's scenario set (payload +-10 %, battery
-/// sag to -15 % rotor speed, motor lag to 30 ms, noisier sensors) within 2 cm of h_end (README,
+/// sag to -15 % rotor speed, motor lag to 30 ms, noisier sensors) within 2 cm of h_end (docs/guidance.md,
 /// "Landing guidance", and `autotuner evaluate --validate --reserve-sweep`). The profiles that
 /// brake at their thrust limit need the most: a sagging battery is invisible until the
 /// command asks for more than it gives, which for them is too late to replan.
