@@ -15,16 +15,17 @@
 //!   the parameters and enters/exits initialisation. [`FmuSet::instantiations`] counts them.
 
 use crate::error::{Error, Result};
-use crate::scenario::{GuidanceMode, Scenario, SensingMode};
+use crate::scenario::{GuidanceMode, Scenario};
 use crate::sim::{Backend, BackendInfo, Estimate, FmuInfo, Kinematics, Started};
+use crate::starts::{Assignment, Start};
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi3::import::Fmi3Import;
 use fmi::schema::traits::FmiModelDescription;
 use fmi::schema::MajorVersion;
 use fmi::traits::{FmiImport, FmiInstance};
-use landing::control::{DerivativeOn, Feedforward, Gains, Reference};
+use landing::control::{Gains, Reference};
 use landing::guidance::GuidanceInputs;
-use landing::{PlantOutput, ProfileKind, SensingOutput, SensorConfig};
+use landing::{PlantOutput, ProfileKind, SensingOutput};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::fmt;
@@ -443,8 +444,6 @@ const PLANT_ON_GROUND: Spec = spec("on_ground", "output", BOOL, None);
 #[derive(Debug, Clone, Copy)]
 struct PlantVars {
     thrust_cmd: Var,
-    z0: Var,
-    vz0: Option<Var>,
     /// Value references of the real outputs the plant has, in the order of [`PLANT_OUTPUTS`]
     /// (`z`, `vz`, `az` first): one get call per step; the first `n_reals` are used.
     reals: [u32; 8],
@@ -475,7 +474,7 @@ impl PlantVars {
         {
             return Err(missing(fmu, s.name));
         }
-        let z0 = get(&PLANT_Z0)?.ok_or_else(|| missing(fmu, PLANT_Z0.name))?;
+        get(&PLANT_Z0)?.ok_or_else(|| missing(fmu, PLANT_Z0.name))?;
         let vz0 = get(&PLANT_VZ0)?;
         let mut on_ground = get(&PLANT_ON_GROUND)?;
         let vehicle = VehicleVars::map(&mut get)?;
@@ -491,8 +490,6 @@ impl PlantVars {
         }
         let mut pv = PlantVars {
             thrust_cmd,
-            z0,
-            vz0,
             reals: [0; 8],
             slots: [0; 8],
             n_reals: 0,
@@ -535,22 +532,13 @@ impl PlantVars {
     }
 }
 
+/// The reference's variables the loop reads and writes itself (its parameters are set by name
+/// from [`crate::starts`]).
 #[derive(Debug, Clone, Copy)]
 struct ReferenceVars {
-    profile: Var,
-    h_start: Var,
-    h_end: Var,
-    t_start: Var,
-    beta: Var,
-    t_land: Var,
     /// z_ref, vz_ref, thrust_ff (one get call per period).
     reals: [u32; 3],
     duration: Var,
-    vehicle: VehicleVars,
-    guidance: Var,
-    delay: Var,
-    /// thrust_reserve, thrust_max, accel_noise.
-    guidance_reals: [Var; 3],
     /// z_est, vz_est, az_meas, thrust_cmd (one set call per period, replan only).
     inputs: [u32; 4],
 }
@@ -580,19 +568,11 @@ const REFERENCE_SPECS: [Spec; 19] = [
 impl ReferenceVars {
     fn map(desc: &Description, fmu: &str) -> Result<Self> {
         let v = lookup_all(desc, fmu, &REFERENCE_SPECS)?;
+        // The reference must have every vehicle parameter (the plant may lack some).
+        VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?;
         Ok(ReferenceVars {
-            profile: v[0],
-            h_start: v[1],
-            h_end: v[2],
-            t_start: v[3],
-            beta: v[4],
-            t_land: v[5],
             reals: [v[6].vr, v[7].vr, v[8].vr],
             duration: v[9],
-            vehicle: VehicleVars::map(|s| lookup(desc, fmu, s).map(Some))?,
-            guidance: v[10],
-            delay: v[11],
-            guidance_reals: [v[12], v[13], v[14]],
             inputs: [v[15].vr, v[16].vr, v[17].vr, v[18].vr],
         })
     }
@@ -609,11 +589,6 @@ struct SensingVars {
     outputs: [u32; 4],
     /// z_est, vz_est, az_imu (one get call per period).
     estimate: [u32; 3],
-    /// sample_time, sonar_noise, sonar_min, accel_noise, kf_q, kf_r, outlier_max.
-    reals: [Var; 7],
-    delay: Var,
-    seed: Var,
-    noise: Var,
 }
 
 const SENSING_SPECS: [Spec; 17] = [
@@ -644,10 +619,6 @@ impl SensingVars {
             sampled: [v[0].vr, v[2].vr],
             outputs: [v[3].vr, v[4].vr, v[5].vr, v[6].vr],
             estimate: [v[5].vr, v[6].vr, v[4].vr],
-            reals: [v[7], v[8], v[9], v[10], v[11], v[12], v[13]],
-            delay: v[14],
-            seed: v[15],
-            noise: v[16],
         })
     }
 }
@@ -657,11 +628,6 @@ struct ControllerVars {
     /// z_ref, vz_ref, thrust_ff, z, vz (one set call).
     inputs: [u32; 5],
     thrust_cmd: Var,
-    /// Kp, Ki, Kd, thrust_max, sample_time, m, g.
-    reals: [Var; 7],
-    derivative: Var,
-    feedforward: Var,
-    anti_windup: Var,
 }
 
 const CONTROLLER_SPECS: [Spec; 16] = [
@@ -689,10 +655,6 @@ impl ControllerVars {
         Ok(ControllerVars {
             inputs: [v[0].vr, v[1].vr, v[2].vr, v[3].vr, v[4].vr],
             thrust_cmd: v[5],
-            reals: [v[6], v[7], v[8], v[9], v[10], v[11], v[12]],
-            derivative: v[13],
-            feedforward: v[14],
-            anti_windup: v[15],
         })
     }
 }
@@ -1124,6 +1086,8 @@ impl Instance {
 
 /// One instance of each FMU, re-used run after run.
 pub struct FmuBackend {
+    /// The imported FMUs (their descriptions name the variables the start values set).
+    set: FmuSet,
     plant: Instance,
     reference: Instance,
     sensing: Instance,
@@ -1168,6 +1132,7 @@ impl FmuBackend {
         let controller = s.controller.instantiate("controller")?;
         s.instantiations.fetch_add(1, Ordering::Relaxed);
         Ok(FmuBackend {
+            set: set.clone(),
             plant,
             reference,
             sensing,
@@ -1183,49 +1148,6 @@ impl FmuBackend {
         })
     }
 
-    fn set_sensor(&mut self, c: &SensorConfig) -> Result<()> {
-        let sv = self.sv;
-        let reals = [
-            c.sample_time,
-            c.sonar_noise,
-            c.sonar_min,
-            c.accel_noise,
-            c.process_noise,
-            c.measurement_noise,
-            c.outlier_max,
-        ];
-        for (var, x) in sv.reals.into_iter().zip(reals) {
-            self.sensing.set_real(var, x)?;
-        }
-        let int = |name: &'static str, n: u64| {
-            i32::try_from(n).map_err(|_| Error::invalid(name, n, "must fit in a 32-bit signed integer"))
-        };
-        self.sensing.set_int(sv.delay, int("sensor delay", c.delay as u64)?)?;
-        self.sensing.set_int(sv.seed, int("noise seed", c.seed)?)?;
-        self.sensing.set_bool(sv.noise, c.noise)
-    }
-
-    fn set_controller(&mut self, s: &Scenario, gains: &Gains) -> Result<()> {
-        let cv = self.cv;
-        let v = &s.vehicle;
-        let reals = [gains.kp, gains.ki, gains.kd, s.thrust_limit(), s.dt, v.mass, v.g];
-        for (var, x) in cv.reals.into_iter().zip(reals) {
-            self.controller.set_real(var, x)?;
-        }
-        let o = &s.controller;
-        let derivative = match o.derivative {
-            DerivativeOn::Error => 1,
-            DerivativeOn::Measurement => 2,
-        };
-        let feedforward = match o.feedforward {
-            Feedforward::Hover => 1,
-            Feedforward::Reference => 2,
-        };
-        self.controller.set_int(cv.derivative, derivative)?;
-        self.controller.set_int(cv.feedforward, feedforward)?;
-        self.controller.set_bool(cv.anti_windup, o.anti_windup)
-    }
-
     fn read_sensing(&mut self) -> Result<SensingOutput> {
         let mut x = [0.0; 4];
         self.sensing.get_reals(&self.sv.outputs, &mut x)?;
@@ -1237,18 +1159,27 @@ impl FmuBackend {
         })
     }
 
-    /// Sets the vehicle parameters `inst` has ([`VehicleVars::check`] says whether the others
-    /// may be left alone).
-    fn set_vehicle(inst: &mut Instance, vv: &VehicleVars, v: &landing::Vehicle) -> Result<()> {
-        for (var, value) in vv.0.iter().zip(vehicle_values(v)) {
-            let Some(var) = *var else { continue };
+    /// Sets the start values of `list` (by name, [`crate::starts`]) that are set before
+    /// initialisation: every parameter the FMU declares, and the inputs named in `inputs`. The
+    /// other inputs get the connected outputs (the sensing chain's right after the plant's
+    /// initialisation, the rest every period). A name the FMU lacks is skipped: the contract
+    /// check at load requires what the loop needs, and [`VehicleVars::check`] refuses a run
+    /// that needs a vehicle parameter the plant does not have.
+    fn apply(inst: &mut Instance, desc: &Description, list: &[Assignment], inputs: &[&str]) -> Result<()> {
+        for &(name, value) in list {
+            let Some(d) = desc.variables.get(name) else { continue };
+            if d.causality == "input" && !inputs.contains(&name) {
+                continue;
+            }
+            let var = Var {
+                vr: d.vr,
+                enumeration: d.kind == VarKind::Enumeration,
+                name,
+            };
             match value {
-                Value::Real(x) => inst.set_real(var, x)?,
-                Value::Int(n) => {
-                    let n =
-                        i32::try_from(n).map_err(|_| Error::invalid(var.name, n, "must fit in a 32-bit integer"))?;
-                    inst.set_int(var, n)?
-                }
+                Start::Real(x) => inst.set_real(var, x)?,
+                Start::Integer(n) => inst.set_int(var, n)?,
+                Start::Boolean(b) => inst.set_bool(var, b)?,
             }
         }
         Ok(())
@@ -1327,52 +1258,30 @@ impl Backend for FmuBackend {
             self.sensing_used = false;
         }
         self.used = true;
-        let (pv, rv) = (self.pv, self.rv);
-        let plant_vehicle = s.plant_vehicle();
-        pv.vehicle.check(&self.plant.label, &plant_vehicle)?;
-        Self::set_vehicle(&mut self.plant, &pv.vehicle, &plant_vehicle)?;
-        self.plant.set_real(pv.z0, s.h_start)?;
-        if let Some(vz0) = pv.vz0 {
-            self.plant.set_real(vz0, 0.0)?;
-        }
-        self.plant.set_real(pv.thrust_cmd, s.vehicle.hover_thrust())?;
-        Self::set_vehicle(&mut self.reference, &rv.vehicle, &s.reference_parameters())?;
-        self.reference.set_int(rv.profile, profile_enum(s.profile))?;
+        let st = crate::starts::starts(s, gains, seed)?;
+        self.pv.vehicle.check(&self.plant.label, &s.plant_vehicle())?;
+        let set = &self.set.0;
+        // The plant holds the controller's command at t = 0, the hover thrust, over the first step.
+        Self::apply(&mut self.plant, &set.plant.desc, &st.plant, &["thrust_cmd"])?;
+        Self::apply(&mut self.reference, &set.reference.desc, &st.reference, &[])?;
+        Self::apply(&mut self.controller, &set.controller.desc, &st.controller, &[])?;
         self.guided = s.guidance == GuidanceMode::Replan;
-        self.reference.set_int(rv.guidance, guidance_enum(s.guidance))?;
-        let (delay, accel_noise) = s.guidance_sensing();
-        let delay = i32::try_from(delay).map_err(|_| Error::invalid("delay", delay, "must fit in a 32-bit integer"))?;
-        self.reference.set_int(rv.delay, delay)?;
-        for (var, x) in rv
-            .guidance_reals
-            .into_iter()
-            .zip([s.reserve(), s.thrust_limit(), accel_noise])
-        {
-            self.reference.set_real(var, x)?;
-        }
-        self.reference.set_real(rv.h_start, s.h_start)?;
-        self.reference.set_real(rv.h_end, s.h_end)?;
-        self.reference.set_real(rv.t_start, s.t_start)?;
-        // 0 selects the profile's default beta and the optimal t_land.
-        self.reference.set_real(rv.beta, s.beta.unwrap_or(0.0))?;
-        self.reference.set_real(rv.t_land, s.t_land.unwrap_or(0.0))?;
-        self.set_controller(s, gains)?;
         self.plant.initialize(None)?;
         self.reference.initialize(None)?;
         self.controller.initialize(None)?;
         let mut d = [0.0];
-        self.reference.get_reals(&[rv.duration.vr], &mut d)?;
+        self.reference.get_reals(&[self.rv.duration.vr], &mut d)?;
         let plant = self.read_plant()?;
-        let sensing = match s.sensing {
-            SensingMode::Realistic => {
-                self.set_sensor(&s.sensor_for(seed))?;
+        let sensing = match &st.sensing {
+            Some(list) => {
+                Self::apply(&mut self.sensing, &self.set.0.sensing.desc, list, &[])?;
                 self.sensing
                     .set_reals(&self.sv.inputs, &[plant.z, plant.vz, plant.az])?;
                 self.sensing_used = true;
                 self.sensing.initialize(None)?;
                 Some(self.read_sensing()?)
             }
-            SensingMode::Ideal => None,
+            None => None,
         };
         let mut u = [0.0];
         self.controller.get_reals(&[self.cv.thrust_cmd.vr], &mut u)?;
@@ -1588,7 +1497,7 @@ mod tests {
         // z, vz, az and energy in one call, energy into PlantOutput's energy slot.
         assert_eq!(&pv.reals[..pv.n_reals], &[1, 2, 3, 5]);
         assert_eq!(&pv.slots[..pv.n_reals], &[0, 1, 2, 6]);
-        assert_eq!((pv.vz0, pv.on_ground), (None, None), "on_ground alone is not read");
+        assert_eq!(pv.on_ground, None, "on_ground alone is not read");
         assert_eq!(pv.vehicle.absent().len(), 10);
         let all = notes.join("\n");
         for words in [
