@@ -469,3 +469,53 @@ fn a_velocity_penalized_landing_too_short_names_the_limit_it_breaks() {
     let peak = peak_az(&p);
     assert!((peak - 12.0 / 1.44).abs() < 1e-3, "{peak}");
 }
+
+/// The extremes of az over an eq 58 profile until its first zero, sampled on a fine grid
+/// (independent of `Eq58::accel_range`'s stationary points).
+fn eq58_sampled_accel(p: &VelocityPenalizedPaper) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let n = 200_000;
+    for i in 0..=n {
+        let s = p.relative(p.duration() * i as f64 / n as f64);
+        lo = lo.min(s.az);
+        hi = hi.max(s.az);
+        if s.z <= 0.0 {
+            break;
+        }
+    }
+    (lo, hi)
+}
+
+#[test]
+fn paper_eq58_is_refused_exactly_where_its_thrust_leaves_the_rotors_range() {
+    let v = rs();
+    let d = Descent::landing(2.0).unwrap();
+    let edge = VelocityPenalizedPaper::new(&v, d, None).unwrap().beta().unwrap();
+    let beta = 3.0 * edge;
+    let p = VelocityPenalizedPaper::new(&v, d, Some(beta)).unwrap();
+    let (lo, hi) = eq58_sampled_accel(&p);
+    assert!(lo > -v.g && hi > 0.0, "a start with thrust, a braking peak: {lo} {hi}");
+    // T_max [N] just under / over the sampled peak thrust (the shape does not depend on omega).
+    let peak = v.mass * (hi + v.g);
+    let with_t_max = |t: f64| Vehicle {
+        omega_max: v.omega_max * (t / v.thrust_max()).sqrt(),
+        ..v
+    };
+    let e = VelocityPenalizedPaper::new(&with_t_max(peak * 0.999), d, Some(beta))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("above T_max"), "{e}");
+    assert!(VelocityPenalizedPaper::new(&with_t_max(peak * 1.001), d, Some(beta)).is_ok());
+    // T_min just over / under the sampled least thrust: over it the start needs less than the
+    // rotors give (refused, naming beta: this beta is then below the edge that T_min moves).
+    let least = v.mass * (lo + v.g);
+    let with_t_min = |t: f64| Vehicle {
+        omega_min: v.omega_max * (t / v.thrust_max()).sqrt(),
+        ..v
+    };
+    let e = VelocityPenalizedPaper::new(&with_t_min(least * 1.001), d, Some(beta))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("beta"), "{e}");
+    assert!(VelocityPenalizedPaper::new(&with_t_min(least * 0.999), d, Some(beta)).is_ok());
+}
