@@ -48,7 +48,8 @@ const TABLE: [Variable; 25] = fmu_vehicle::with_vehicle([
         "az",
         vr::AZ,
         "m/s2",
-        "Vertical acceleration (0 while resting on the ground)",
+        "Vertical acceleration (0 while resting on the ground); in the step that touched down, plus \
+         touchdown_speed / step size, the impact as a sampled accelerometer registers it",
     ),
     Variable::output("thrust", vr::THRUST, "N", "Actual total thrust"),
     Variable::output("omega", vr::OMEGA, "rad/s", "Rotor speed"),
@@ -191,6 +192,7 @@ impl Model for QuadrotorPlant {
             s.omega,
             s.energy,
             s.touchdown_speed,
+            s.impact,
         ] {
             w.f64(x);
         }
@@ -201,7 +203,7 @@ impl Model for QuadrotorPlant {
 
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
         let vehicle = fmu_vehicle::load(r)?;
-        let [z0, vz0, thrust_cmd, t, z, vz, omega, energy, touchdown_speed] = [(); 9].map(|()| r.f64());
+        let [z0, vz0, thrust_cmd, t, z, vz, omega, energy, touchdown_speed, impact] = [(); 10].map(|()| r.f64());
         let state = PlantState {
             t: t?,
             z: z?,
@@ -209,6 +211,7 @@ impl Model for QuadrotorPlant {
             omega: omega?,
             energy: energy?,
             touchdown_speed: touchdown_speed?,
+            impact: impact?,
             on_ground: r.bool()?,
             touchdown_time: {
                 let some = r.bool()?;

@@ -14,6 +14,13 @@
 //! touchdown z = 0, vz = 0, the impact speed is kept, and the vehicle rests until its thrust
 //! exceeds its weight (the lift-off instant is located exactly). Rotor power is spent on the
 //! ground too.
+//!
+//! The impact is an impulse: the ground stops the vehicle in much less than a step. A sampled
+//! accelerometer registers it as one large reading (its anti-aliasing filter spreads the impulse
+//! over its sample), so the acceleration output `az` of the step that touched down carries it
+//! as the impact speed over the step length, on top of the acceleration at the step's end. Without it
+//! an estimator driven by the accelerometer would believe the vehicle still descends after it
+//! has stopped on the ground.
 
 use crate::error::{Error, Result};
 use crate::vehicle::Vehicle;
@@ -37,6 +44,9 @@ pub struct PlantState {
     pub touchdown_speed: f64,
     /// Time \[s\] of the last touchdown, if any.
     pub touchdown_time: Option<f64>,
+    /// The impact of the last step [m/s^2] (>= 0): the speed the ground took in it over the
+    /// step's length (0 in a step without a touchdown).
+    pub impact: f64,
 }
 
 /// What the plant reports after a step (all at the end of the step).
@@ -46,7 +56,8 @@ pub struct PlantOutput {
     pub z: f64,
     /// Vertical velocity vz [m/s].
     pub vz: f64,
-    /// Vertical acceleration az [m/s^2] (0 while resting on the ground).
+    /// Vertical acceleration az [m/s^2] (0 while resting on the ground), plus the impact of a
+    /// touchdown in the last step ([`PlantState::impact`]).
     pub az: f64,
     /// Actual total thrust \[N\].
     pub thrust: f64,
@@ -210,14 +221,16 @@ fn lag_decay(s: f64, tau: f64) -> (f64, f64) {
     (x.exp(), -x.exp_m1())
 }
 
-/// Touchdown of state `s` with velocity `vz`, `after` seconds into the current step.
+/// Touchdown of state `s` with velocity `vz`, `after` seconds into the current step of `h`
+/// seconds.
 #[inline]
-fn land(s: &mut PlantState, vz: f64, after: f64) {
+fn land(s: &mut PlantState, vz: f64, after: f64, h: f64) {
     s.z = 0.0;
     s.vz = 0.0;
     s.on_ground = true;
     s.touchdown_speed = (-vz).max(0.0);
     s.touchdown_time = Some(s.t + after);
+    s.impact += s.touchdown_speed / h;
 }
 
 /// The overflow refusal of [`Plant::advance`] (out of line: the step's common path only tests).
@@ -304,6 +317,7 @@ impl Plant {
                 on_ground,
                 touchdown_speed: 0.0,
                 touchdown_time: None,
+                impact: 0.0,
             },
         })
     }
@@ -314,11 +328,11 @@ impl Plant {
     pub fn from_state(vehicle: Vehicle, state: PlantState) -> Result<Self> {
         vehicle.validate()?;
         let s = &state;
-        let finite = [s.t, s.z, s.vz, s.omega, s.energy, s.touchdown_speed]
+        let finite = [s.t, s.z, s.vz, s.omega, s.energy, s.touchdown_speed, s.impact]
             .iter()
             .all(|x| x.is_finite())
             && s.touchdown_time.is_none_or(f64::is_finite);
-        if !finite || s.z < 0.0 || s.energy < 0.0 || s.touchdown_speed < 0.0 {
+        if !finite || s.z < 0.0 || s.energy < 0.0 || s.touchdown_speed < 0.0 || s.impact < 0.0 {
             return Err(Error::Infeasible(format!("not a plant state: {state:?}")));
         }
         if s.on_ground && (s.z != 0.0 || s.vz != 0.0) {
@@ -404,6 +418,7 @@ impl Plant {
         };
         let k = self.derived;
         s.energy += Self::energy(k.power_coefficient, &rotor, h);
+        s.impact = 0.0;
         let mut left = h;
         // At most: flight -> touchdown -> rest -> lift-off -> flight.
         for _ in 0..4 {
@@ -423,14 +438,14 @@ impl Plant {
                 match motion.touchdown(s.z, s.vz, left) {
                     Some(span) => {
                         let (_, vz) = motion.advance(s.z, s.vz, span);
-                        land(s, vz, h - left + span);
+                        land(s, vz, h - left + span, h);
                         span
                     }
                     None => {
                         let (z, vz) = motion.advance(s.z, s.vz, left);
                         if z < 0.0 {
                             // A crossing lost to rounding (only with extreme inputs): land at the end.
-                            land(s, vz, h);
+                            land(s, vz, h, h);
                         } else {
                             s.z = z;
                             s.vz = vz;
@@ -455,7 +470,7 @@ impl Plant {
         let k = &self.derived;
         // Vehicle::thrust_at_omega and power_at_omega with their constants computed once.
         let thrust = k.thrust_per_omega2 * s.omega * s.omega;
-        let az = if s.on_ground { 0.0 } else { thrust / v.mass - v.g };
+        let az = if s.on_ground { 0.0 } else { thrust / v.mass - v.g } + s.impact;
         PlantOutput {
             z: s.z,
             vz: s.vz,

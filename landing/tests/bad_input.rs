@@ -140,7 +140,7 @@ proptest! {
     #[test]
     fn plant_from_state_never_panics_and_names_what_it_refuses(mass in maybe(0.068), t in maybe(1.0), z in maybe(1.0), vz in maybe(0.0), omega in prop_oneof![Just(1879.7), 0.0..3000.0f64, wild()], energy in maybe(1.0), on_ground: bool, speed in maybe(0.0), touchdown in prop_oneof![Just(None), maybe(0.5).prop_map(Some)], thrust in wild()) {
         let v = Vehicle { mass, ..Vehicle::rolling_spider() };
-        let state = PlantState { t, z, vz, omega, energy, on_ground, touchdown_speed: speed, touchdown_time: touchdown };
+        let state = PlantState { t, z, vz, omega, energy, on_ground, touchdown_speed: speed, touchdown_time: touchdown, impact: 0.0 };
         let finite = [t, z, vz, omega, energy, speed].iter().all(|x| x.is_finite()) && touchdown.is_none_or(f64::is_finite);
         let expected = match v.validate() {
             Err(e) => Some(e.to_string()),

@@ -116,6 +116,39 @@ fn touchdown_is_located_exactly_and_the_vehicle_rests() {
 }
 
 #[test]
+fn the_impact_reaches_the_accelerometer_in_the_step_that_touched_down() {
+    // Free fall from 1 m onto the ground: every in-flight step reads -g; the step that touches
+    // down reads the impact speed sqrt(2 g z0) over the step; resting reads 0. So the readings
+    // integrate to the velocity change (0, from rest to rest) up to the part of the touchdown
+    // step flown before the contact (less than g h).
+    let v = Vehicle::rolling_spider();
+    let (z0, h) = (1.0, 0.005);
+    let mut p = Plant::new(v, z0, 0.0).unwrap();
+    let (mut sum, mut touched_at) = (0.0, None);
+    for k in 0..200 {
+        let o = p.step(0.0, h).unwrap();
+        sum += o.az * h;
+        match (o.on_ground, touched_at) {
+            (false, _) => assert!((o.az + v.g).abs() < 1e-12, "step {k}: {o:?}"),
+            (true, None) => {
+                touched_at = Some(k);
+                assert_eq!(o.az, o.touchdown_speed / h, "step {k}");
+                assert!((o.touchdown_speed - (2.0 * v.g * z0).sqrt()).abs() < 1e-12);
+            }
+            (true, Some(_)) => assert_eq!(o.az, 0.0, "step {k}: resting"),
+        }
+    }
+    assert!(touched_at.is_some());
+    assert!(sum.abs() < v.g * h, "the readings integrate to {sum} m/s");
+    // A saved state keeps the impact: resumed mid-touchdown, the plant reports the same reading.
+    let mut q = Plant::new(v, 0.001, -0.3).unwrap();
+    let o = q.step(0.0, h).unwrap();
+    assert!(o.on_ground && o.az > 0.0);
+    let r = Plant::from_state(v, *q.state()).unwrap();
+    assert_eq!(r.output(), o);
+}
+
+#[test]
 fn lagged_touchdown_and_lift_off_are_located() {
     let v = lagged(0.05);
     let mut p = Plant::new(v, 0.2, -1.0).unwrap();
