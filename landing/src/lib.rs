@@ -16,6 +16,7 @@ pub mod beta;
 pub mod control;
 mod error;
 pub mod guidance;
+pub mod land_detector;
 pub mod metrics;
 pub mod plant;
 pub mod profiles;

@@ -6,12 +6,14 @@
 //! `h_end` after landing.
 
 pub mod energy_optimal;
+mod final_descent;
 mod minimum_energy;
 mod minimum_time;
 mod paper_eq58;
 mod velocity_penalized;
 
 pub use energy_optimal::EnergyOptimal;
+pub use final_descent::{FinalDescent, MAX_LAND_SPEED};
 pub(crate) use minimum_energy::FalseZero;
 pub use minimum_energy::{beta_star, MinimumEnergy};
 pub use minimum_time::MinimumTime;
