@@ -8,12 +8,19 @@
 //! the tuner's own loop) gives every host the same loop, and that loop has the delay a real
 //! flight computer has between reading its sensors and updating its motors. Until the first
 //! step ends the output is the hover thrust `m g` (the drone hovers at the start).
+//!
+//! The land detector of [`landing::land_detector`] sits after the PID: in the final descent of
+//! a landing (the reference below `arm_height`, descending) it watches the command, the
+//! estimated velocity and the accelerometer `az_meas`, ramps the command down on ground
+//! contact and cuts it to 0 for good once landed (`landed`, `landed_time`). Above `arm_height`
+//! (the paper's hover at 0.5 m) it never arms, and `land_detector = false` removes it.
 
 use fmi_slave::{
     Causality as C, DefaultExperiment, EnumItem, EnumerationType, Model, ModelInfo, StateError, StateReader,
     StateWriter, Value, VarType, Variability as V, Variable,
 };
 use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains, Pid, Reference};
+use landing::land_detector::{DetectorInputs, DetectorState, LandDetector, LandDetectorConfig, Stage};
 use landing::Vehicle;
 
 /// The `derivative` enumeration (values 1, 2).
@@ -62,6 +69,14 @@ pub mod vr {
     pub const VZ: u32 = 5;
     /// Thrust command \[N\] (output).
     pub const THRUST_CMD: u32 = 6;
+    /// Measured vertical acceleration [m/s2] (input, the land detector's).
+    pub const AZ_MEAS: u32 = 7;
+    /// Landed: the motors are cut (output).
+    pub const LANDED: u32 = 8;
+    /// When it landed \[s\] (output; -1 until then).
+    pub const LANDED_TIME: u32 = 9;
+    /// The land detector's stage 0..=3 (output).
+    pub const DETECTOR_STAGE: u32 = 10;
     /// Proportional gain [N/m].
     pub const KP: u32 = 20;
     /// Integral gain [N/(m s)].
@@ -78,13 +93,35 @@ pub mod vr {
     pub const THRUST_MAX: u32 = 26;
     /// Controller period \[s\].
     pub const SAMPLE_TIME: u32 = 27;
+    /// The land detector on or off.
+    pub const LAND_DETECTOR: u32 = 30;
+    /// Armed below this reference altitude \[m\].
+    pub const ARM_HEIGHT: u32 = 31;
+    /// Still: |vz| below this [m/s].
+    pub const LAND_VZ_MAX: u32 = 32;
+    /// Not accelerating: |az_f| below this [m/s2].
+    pub const LAND_AZ_MAX: u32 = 33;
+    /// The accelerometer low-pass time constant \[s\].
+    pub const LAND_AZ_TAU: u32 = 34;
+    /// Low thrust: below this share of m g.
+    pub const LOW_THRUST: u32 = 35;
+    /// Ground-contact hold time \[s\].
+    pub const T_CONTACT: u32 = 36;
+    /// Ramp-down time \[s\].
+    pub const T_RAMP: u32 = 37;
+    /// Maybe-landed hold time \[s\].
+    pub const T_MAYBE: u32 = 38;
+}
+
+const fn detector(name: &'static str, vr: u32, unit: &'static str, max: f64, description: &'static str) -> Variable {
+    Variable::parameter(name, vr, unit, 0.0, max, description)
 }
 
 const fn gain(name: &'static str, vr: u32, unit: &'static str, description: &'static str) -> Variable {
     Variable::parameter(name, vr, unit, 0.0, 1e4, description)
 }
 
-const TABLE: [Variable; 17] = [
+const TABLE: [Variable; 30] = [
     Variable::time(0),
     Variable::input("z_ref", vr::Z_REF, "m", "Altitude reference (from LandingReference)"),
     Variable::input(
@@ -155,6 +192,79 @@ const TABLE: [Variable; 17] = [
         1.0,
         "Controller period; every step must be this long (Parrot: 0.005 s)",
     ),
+    Variable::input(
+        "az_meas",
+        vr::AZ_MEAS,
+        "m/s2",
+        "Measured vertical acceleration (az_imu from AltitudeSensing, or az from QuadrotorPlant); read by \
+         the land detector only",
+    ),
+    Variable::new("landed", vr::LANDED, VarType::Boolean, C::Output, V::Discrete)
+        .description("The land detector declared the landing: thrust_cmd is 0 from then on (motor cut)"),
+    Variable::discrete_output("landed_time", vr::LANDED_TIME, "s", "When the landing was declared (-1 until then)"),
+    Variable::new("detector_stage", vr::DETECTOR_STAGE, VarType::Int32, C::Output, V::Discrete).description(
+        "The land detector's stage: 0 flying, 1 ground contact (command ramping down), 2 maybe landed \
+         (command 0), 3 landed",
+    ),
+    Variable::new("land_detector", vr::LAND_DETECTOR, VarType::Boolean, C::Parameter, V::Fixed)
+        .description("The land detector and motor cut after the PID (on by default)"),
+    detector(
+        "arm_height",
+        vr::ARM_HEIGHT,
+        "m",
+        100.0,
+        "The detector is armed only while z_ref is below this and descending (0.2 m: a landing's final descent)",
+    ),
+    detector(
+        "land_vz_max",
+        vr::LAND_VZ_MAX,
+        "m/s",
+        10.0,
+        "Still: |vz| below this (0.1 m/s, half the final descent speed)",
+    ),
+    detector(
+        "land_az_max",
+        vr::LAND_AZ_MAX,
+        "m/s2",
+        100.0,
+        "Not accelerating: the low-passed |az_meas| below this (0.5 m/s2, six standard deviations of the \
+         filtered accelerometer noise)",
+    ),
+    detector(
+        "land_az_tau",
+        vr::LAND_AZ_TAU,
+        "s",
+        10.0,
+        "Time constant of the accelerometer's low-pass (0.025 s)",
+    ),
+    detector(
+        "low_thrust",
+        vr::LOW_THRUST,
+        "1",
+        1.0,
+        "Low thrust: the command below this share of m g (0.8, below the hover thrust of a vehicle 10 % light)",
+    ),
+    detector(
+        "t_contact",
+        vr::T_CONTACT,
+        "s",
+        60.0,
+        "How long the ground-contact conditions must hold (0.05 s)",
+    ),
+    detector(
+        "t_ramp",
+        vr::T_RAMP,
+        "s",
+        60.0,
+        "How long the command ramps to 0 after ground contact (0.1 s)",
+    ),
+    detector(
+        "t_maybe",
+        vr::T_MAYBE,
+        "s",
+        60.0,
+        "How long the vehicle must stay still at zero command before the landing is declared (0.1 s)",
+    ),
     fmu_vehicle::VARIABLES[0],
     fmu_vehicle::VARIABLES[1],
 ];
@@ -169,9 +279,15 @@ struct Settings {
     g: f64,
     thrust_max: f64,
     sample_time: f64,
+    detector: LandDetectorConfig,
 }
 
 impl Settings {
+    /// The land detector, its accelerometer filter starting at `az0` [m/s2].
+    fn detector(&self, az0: f64) -> Result<LandDetector, String> {
+        LandDetector::new(self.detector, self.mass * self.g, self.sample_time, az0).map_err(|e| e.to_string())
+    }
+
     fn pid(&self) -> Result<Pid, String> {
         Pid::new(
             self.gains,
@@ -184,13 +300,17 @@ impl Settings {
     }
 }
 
-/// The FMU's model: the settings, the inputs, the PID once initialised and its last command.
+/// The FMU's model: the settings, the inputs, the PID and the land detector once initialised,
+/// and the last command.
 #[derive(Debug, Clone)]
 pub struct AltitudeController {
     settings: Settings,
     /// z_ref \[m\], vz_ref [m/s], thrust_ff \[N\], z \[m\], vz [m/s].
     input: [f64; 5],
+    /// az_meas [m/s2].
+    az_meas: f64,
     pid: Pid,
+    detector: LandDetector,
     thrust_cmd: f64,
 }
 
@@ -204,11 +324,14 @@ impl Default for AltitudeController {
             g: v.g,
             thrust_max: v.thrust_max(),
             sample_time: 0.005,
+            detector: LandDetectorConfig::default(),
         };
         let hover = v.hover_thrust();
         AltitudeController {
             input: [2.0, 0.0, hover, 2.0, 0.0],
+            az_meas: 0.0,
             pid: settings.pid().expect("the Simulink defaults make a valid controller"),
+            detector: settings.detector(0.0).expect("the default detector is valid"),
             thrust_cmd: hover,
             settings,
         }
@@ -240,6 +363,26 @@ impl Model for AltitudeController {
         let x = match vr {
             vr::Z_REF..=vr::VZ => self.input[(vr - vr::Z_REF) as usize],
             vr::THRUST_CMD => self.thrust_cmd,
+            vr::AZ_MEAS => self.az_meas,
+            vr::LANDED => return Value::Boolean(self.detector.landed()),
+            vr::LANDED_TIME => self.detector.landed_at().unwrap_or(-1.0),
+            vr::DETECTOR_STAGE => {
+                return Value::Int32(match self.detector.stage() {
+                    Stage::Flying => 0,
+                    Stage::GroundContact { .. } => 1,
+                    Stage::MaybeLanded { .. } => 2,
+                    Stage::Landed { .. } => 3,
+                })
+            }
+            vr::LAND_DETECTOR => return Value::Boolean(s.detector.enabled),
+            vr::ARM_HEIGHT => s.detector.arm_height,
+            vr::LAND_VZ_MAX => s.detector.vz_max,
+            vr::LAND_AZ_MAX => s.detector.az_max,
+            vr::LAND_AZ_TAU => s.detector.az_tau,
+            vr::LOW_THRUST => s.detector.low_thrust,
+            vr::T_CONTACT => s.detector.t_contact,
+            vr::T_RAMP => s.detector.t_ramp,
+            vr::T_MAYBE => s.detector.t_maybe,
             vr::KP => s.gains.kp,
             vr::KI => s.gains.ki,
             vr::KD => s.gains.kd,
@@ -270,6 +413,16 @@ impl Model for AltitudeController {
         let s = &mut self.settings;
         match (vr, value) {
             (vr::Z_REF..=vr::VZ, Value::Float64(x)) => self.input[(vr - vr::Z_REF) as usize] = x,
+            (vr::AZ_MEAS, Value::Float64(x)) => self.az_meas = x,
+            (vr::LAND_DETECTOR, Value::Boolean(b)) => s.detector.enabled = b,
+            (vr::ARM_HEIGHT, Value::Float64(x)) => s.detector.arm_height = x,
+            (vr::LAND_VZ_MAX, Value::Float64(x)) => s.detector.vz_max = x,
+            (vr::LAND_AZ_MAX, Value::Float64(x)) => s.detector.az_max = x,
+            (vr::LAND_AZ_TAU, Value::Float64(x)) => s.detector.az_tau = x,
+            (vr::LOW_THRUST, Value::Float64(x)) => s.detector.low_thrust = x,
+            (vr::T_CONTACT, Value::Float64(x)) => s.detector.t_contact = x,
+            (vr::T_RAMP, Value::Float64(x)) => s.detector.t_ramp = x,
+            (vr::T_MAYBE, Value::Float64(x)) => s.detector.t_maybe = x,
             (vr::KP, Value::Float64(x)) => s.gains.kp = x,
             (vr::KI, Value::Float64(x)) => s.gains.ki = x,
             (vr::KD, Value::Float64(x)) => s.gains.kd = x,
@@ -299,11 +452,15 @@ impl Model for AltitudeController {
 
     fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {
         self.pid = self.settings.pid()?;
+        if !self.az_meas.is_finite() {
+            return Err(format!("az_meas = {} must be finite", self.az_meas));
+        }
+        self.detector = self.settings.detector(self.az_meas)?;
         self.thrust_cmd = self.settings.mass * self.settings.g;
         Ok(())
     }
 
-    fn do_step(&mut self, _t: f64, h: f64) -> Result<(), String> {
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
         let ts = self.settings.sample_time;
         if (h - ts).abs() > 1e-9 * ts {
             return Err(format!(
@@ -320,13 +477,20 @@ impl Model for AltitudeController {
             z,
             vz,
         );
-        if !u.is_finite() {
+        if !(u.is_finite() && self.az_meas.is_finite()) {
             return Err(format!(
                 "the thrust command is not finite ({u}) for z_ref = {z_ref}, vz_ref = {vz_ref}, \
-                 thrust_ff = {thrust_ff}, z = {z}, vz = {vz}"
+                 thrust_ff = {thrust_ff}, z = {z}, vz = {vz}, az_meas = {}",
+                self.az_meas
             ));
         }
-        self.thrust_cmd = u;
+        let inputs = DetectorInputs {
+            z_ref,
+            vz_ref,
+            vz_est: vz,
+            az_meas: self.az_meas,
+        };
+        self.thrust_cmd = self.detector.update(t + h, &inputs, u);
         Ok(())
     }
 
@@ -346,6 +510,23 @@ impl Model for AltitudeController {
         }
         w.f64(self.pid.integral());
         w.f64(self.thrust_cmd);
+        let d = &s.detector;
+        w.bool(d.enabled);
+        for x in [d.arm_height, d.vz_max, d.az_max, d.az_tau, d.low_thrust, d.t_contact, d.t_ramp, d.t_maybe] {
+            w.f64(x);
+        }
+        w.f64(self.az_meas);
+        let state = self.detector.state();
+        let (stage, a, b) = match state.stage {
+            Stage::Flying => (0, 0.0, 0.0),
+            Stage::GroundContact { from, since } => (1, from, since),
+            Stage::MaybeLanded { since } => (2, since, 0.0),
+            Stage::Landed { at } => (3, at, 0.0),
+        };
+        w.i32(stage);
+        for x in [a, b, state.contact_for, state.az_f] {
+            w.f64(x);
+        }
     }
 
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
@@ -369,19 +550,51 @@ impl Model for AltitudeController {
             anti_windup: r.bool()?,
         };
         let [mass, g, thrust_max, sample_time] = [(); 4].map(|()| r.f64());
-        let settings = Settings {
+        let mut settings = Settings {
             gains,
             options,
             mass: mass?,
             g: g?,
             thrust_max: thrust_max?,
             sample_time: sample_time?,
+            detector: LandDetectorConfig::default(),
         };
         let [z_ref, vz_ref, thrust_ff, z, vz] = [(); 5].map(|()| r.f64());
         let input = [z_ref?, vz_ref?, thrust_ff?, z?, vz?];
         let mut pid = settings.pid().map_err(StateError)?;
         pid.restore(r.f64()?).map_err(|e| StateError(e.to_string()))?;
         let thrust_cmd = r.f64()?;
+        let enabled = r.bool()?;
+        let [arm_height, vz_max, az_max, az_tau, low_thrust, t_contact, t_ramp, t_maybe] = [(); 8].map(|()| r.f64());
+        settings.detector = LandDetectorConfig {
+            enabled,
+            arm_height: arm_height?,
+            vz_max: vz_max?,
+            az_max: az_max?,
+            az_tau: az_tau?,
+            low_thrust: low_thrust?,
+            t_contact: t_contact?,
+            t_ramp: t_ramp?,
+            t_maybe: t_maybe?,
+        };
+        let az_meas = r.f64()?;
+        let stage = r.i32()?;
+        let [a, b, contact_for, az_f] = [(); 4].map(|()| r.f64());
+        let (a, b) = (a?, b?);
+        let stage = match stage {
+            0 => Stage::Flying,
+            1 => Stage::GroundContact { from: a, since: b },
+            2 => Stage::MaybeLanded { since: a },
+            3 => Stage::Landed { at: a },
+            n => return Err(StateError(format!("land detector stage {n} is not one of 0..=3"))),
+        };
+        let state = DetectorState {
+            stage,
+            contact_for: contact_for?,
+            az_f: az_f?,
+        };
+        let detector = LandDetector::from_state(settings.detector, settings.mass * settings.g, settings.sample_time, state)
+            .map_err(|e| StateError(e.to_string()))?;
         if !(0.0..=settings.thrust_max).contains(&thrust_cmd) {
             return Err(StateError(format!(
                 "thrust_cmd {thrust_cmd} N is outside [0, {}] N",
@@ -391,7 +604,9 @@ impl Model for AltitudeController {
         Ok(AltitudeController {
             settings,
             input,
+            az_meas,
             pid,
+            detector,
             thrust_cmd,
         })
     }

@@ -9,12 +9,18 @@
 //! `thrust_cmd` of AltitudeController) for the vehicle it learns in flight; the vehicle
 //! parameters are then its prior (the nominal vehicle, not one lowered by the thrust margin:
 //! `thrust_max` is what the altitude loop may command).
+//!
+//! `land_speed` > 0 makes it a landing to the ground ([`landing::profiles::FinalDescent`]): the
+//! profile ends at its flare height `h_end` and the reference then descends at `land_speed`
+//! to the ground and below it, until AltitudeController's land detector cuts the motors.
+//! `land_speed = 0` (the default) holds `h_end`, the paper's hover.
 
 use fmi_slave::{
     Causality as C, DefaultExperiment, EnumItem, EnumerationType, Initial, Model, ModelInfo, StateError, StateReader,
     StateWriter, Value, VarType, Variability as V, Variable,
 };
 use landing::guidance::{default_reserve, Guidance, GuidanceConfig, GuidanceInputs, Outcome};
+use landing::profiles::{FinalDescent, MAX_LAND_SPEED};
 use landing::{build, Descent, Profile, ProfileKind, ProfileOptions, Sample, Vehicle};
 use std::sync::Arc;
 
@@ -119,20 +125,22 @@ pub mod vr {
     pub const ACCEL_NOISE: u32 = 33;
     /// The slowest motor lag the ceiling learner allows for \[s\].
     pub const TAU_MAX: u32 = 34;
+    /// The final descent's speed [m/s] (0: hold h_end).
+    pub const LAND_SPEED: u32 = 35;
     /// Descent duration \[s\] (calculated).
     pub const DURATION: u32 = 30;
     /// The beta in use (calculated).
     pub const BETA_USED: u32 = 31;
 }
 
-const TABLE: [Variable; 39] = fmu_vehicle::with_vehicle([
+const TABLE: [Variable; 40] = fmu_vehicle::with_vehicle([
     Variable::time(0),
     Variable::output("z_ref", vr::Z_REF, "m", "Altitude reference"),
     Variable::output("vz_ref", vr::VZ_REF, "m/s", "Vertical velocity reference"),
     Variable::output("az_ref", vr::AZ_REF, "m/s2", "Vertical acceleration reference"),
     Variable::output("thrust_ff", vr::THRUST_FF, "N", "Feedforward thrust m (az_ref + g)"),
     Variable::new("landed", vr::LANDED, VarType::Boolean, C::Output, V::Discrete)
-        .description("The descent is over (z_ref held at h_end)"),
+        .description("The descent is over (z_ref held at h_end, or descending at land_speed from it)"),
     Variable::input(
         "z_est",
         vr::Z_EST,
@@ -227,6 +235,15 @@ const TABLE: [Variable; 39] = fmu_vehicle::with_vehicle([
         100.0,
         "Largest touchdown speed, energy_optimal only (0: touch down at rest)",
     ),
+    Variable::parameter(
+        "land_speed",
+        vr::LAND_SPEED,
+        "m/s",
+        0.0,
+        MAX_LAND_SPEED,
+        "After the descent, descend at this speed from h_end to the ground and below until the motors are cut \
+         (a landing; 0: hold h_end, the paper's hover)",
+    ),
     Variable::new(
         "guidance",
         vr::GUIDANCE,
@@ -311,6 +328,7 @@ struct Params {
     delay: i32,
     accel_noise: f64,
     tau_max: f64,
+    land_speed: f64,
 }
 
 impl Default for Params {
@@ -330,6 +348,7 @@ impl Default for Params {
             delay: 1,
             accel_noise: 0.273,
             tau_max: 0.03,
+            land_speed: 0.0,
         }
     }
 }
@@ -418,6 +437,7 @@ pub struct LandingReference {
     inputs: GuidanceInputs,
     profile: Arc<dyn Profile>,
     guidance: Option<Guidance>,
+    final_descent: FinalDescent,
     t: f64,
     now: Sample,
     /// What the guidance reported in the last step, for the host's log.
@@ -432,6 +452,7 @@ impl LandingReference {
             inputs: default_inputs(),
             profile,
             guidance: None,
+            final_descent: FinalDescent::new(0.0).expect("0 is a valid land speed"),
             t,
             now,
             messages: Vec::new(),
@@ -440,10 +461,11 @@ impl LandingReference {
 
     fn move_to(&mut self, t: f64) {
         self.t = t;
-        self.now = match &self.guidance {
+        let s = match &self.guidance {
             Some(g) => g.output().sample,
             None => self.profile.sample(t),
         };
+        self.now = self.final_descent.apply(t, s);
     }
 
     /// The sample time the guidance assumes: the default experiment's step (the loop's period).
@@ -505,6 +527,7 @@ impl Model for LandingReference {
             vr::DELAY => return Value::Int32(p.delay),
             vr::ACCEL_NOISE => p.accel_noise,
             vr::TAU_MAX => p.tau_max,
+            vr::LAND_SPEED => p.land_speed,
             vr::DURATION => match &self.guidance {
                 Some(g) => g.planned_duration(),
                 None => self.profile.duration(),
@@ -537,6 +560,7 @@ impl Model for LandingReference {
             (vr::DELAY, Value::Int32(n)) => p.delay = n,
             (vr::ACCEL_NOISE, Value::Float64(x)) => p.accel_noise = x,
             (vr::TAU_MAX, Value::Float64(x)) => p.tau_max = x,
+            (vr::LAND_SPEED, Value::Float64(x)) => p.land_speed = x,
             (other, value) => {
                 fmu_vehicle::set(&mut p.vehicle, other, value);
             }
@@ -549,6 +573,7 @@ impl Model for LandingReference {
             Some(c) => Some(Guidance::new(c).map_err(|e| format!("guidance: {e}"))?),
             None => None,
         };
+        self.final_descent = FinalDescent::new(self.params.land_speed).map_err(|e| e.to_string())?;
         self.move_to(start_time);
         Ok(())
     }
@@ -575,9 +600,14 @@ impl Model for LandingReference {
         }
         w.i32(p.guidance);
         w.i32(p.delay);
-        for x in [p.thrust_reserve, p.thrust_max, p.accel_noise, p.tau_max] {
+        for x in [p.thrust_reserve, p.thrust_max, p.accel_noise, p.tau_max, p.land_speed] {
             w.f64(x);
         }
+        let since = self.final_descent.since();
+        w.bool(since.is_some());
+        let (t0, z0) = since.unwrap_or((0.0, 0.0));
+        w.f64(t0);
+        w.f64(z0);
         let i = &self.inputs;
         for x in [i.z_est, i.vz_est, i.az_meas, i.thrust_cmd] {
             w.f64(x);
@@ -596,7 +626,9 @@ impl Model for LandingReference {
         let [h_start, h_end, t_start, beta, t_land, v_touchdown, t] = [(); 7].map(|()| r.f64());
         let guidance = r.i32()?;
         let delay = r.i32()?;
-        let [thrust_reserve, thrust_max, accel_noise, tau_max] = [(); 4].map(|()| r.f64());
+        let [thrust_reserve, thrust_max, accel_noise, tau_max, land_speed] = [(); 5].map(|()| r.f64());
+        let descending = r.bool()?;
+        let since = (r.f64()?, r.f64()?);
         let params = Params {
             vehicle,
             profile,
@@ -612,6 +644,7 @@ impl Model for LandingReference {
             delay,
             accel_noise: accel_noise?,
             tau_max: tau_max?,
+            land_speed: land_speed?,
         };
         let [z_est, vz_est, az_meas, thrust_cmd] = [(); 4].map(|()| r.f64());
         let inputs = GuidanceInputs {
@@ -628,6 +661,8 @@ impl Model for LandingReference {
         let profile = params.build().map_err(StateError)?;
         let mut model = LandingReference::new(params, profile, t?);
         model.inputs = inputs;
+        model.final_descent = FinalDescent::resumed(model.params.land_speed, descending.then_some(since))
+            .map_err(|e| StateError(e.to_string()))?;
         model.guidance = match (model.params.guidance(Self::SAMPLE_TIME).map_err(StateError)?, n) {
             (None, 0) => None,
             (Some(c), _) => Some(Guidance::from_numbers(c, &numbers).map_err(|e| StateError(e.to_string()))?),

@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{1100315c-d05f-8847-0367-6ea6c9735849}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{8cc9d761-dc95-a39e-09a1-2eae84c1e41e}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
+    <Unit name="1"/>
     <Unit name="N"/>
     <Unit name="N.s/m"/>
     <Unit name="N/(m.s)"/>
@@ -83,10 +84,62 @@
       <Real unit="s" min="1e-6" max="1.0" start="0.005"/>
     </ScalarVariable>
     <!-- index="16" -->
+    <ScalarVariable name="az_meas" valueReference="7" description="Measured vertical acceleration (az_imu from AltitudeSensing, or az from QuadrotorPlant); read by the land detector only" causality="input" variability="continuous">
+      <Real unit="m/s2" start="0.0"/>
+    </ScalarVariable>
+    <!-- index="17" -->
+    <ScalarVariable name="landed" valueReference="8" description="The land detector declared the landing: thrust_cmd is 0 from then on (motor cut)" causality="output" variability="discrete">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index="18" -->
+    <ScalarVariable name="landed_time" valueReference="9" description="When the landing was declared (-1 until then)" causality="output" variability="discrete">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index="19" -->
+    <ScalarVariable name="detector_stage" valueReference="10" description="The land detector&apos;s stage: 0 flying, 1 ground contact (command ramping down), 2 maybe landed (command 0), 3 landed" causality="output" variability="discrete">
+      <Integer/>
+    </ScalarVariable>
+    <!-- index="20" -->
+    <ScalarVariable name="land_detector" valueReference="30" description="The land detector and motor cut after the PID (on by default)" causality="parameter" variability="fixed">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <!-- index="21" -->
+    <ScalarVariable name="arm_height" valueReference="31" description="The detector is armed only while z_ref is below this and descending (0.2 m: a landing&apos;s final descent)" causality="parameter" variability="fixed">
+      <Real unit="m" min="0.0" max="100.0" start="0.2"/>
+    </ScalarVariable>
+    <!-- index="22" -->
+    <ScalarVariable name="land_vz_max" valueReference="32" description="Still: |vz| below this (0.1 m/s, half the final descent speed)" causality="parameter" variability="fixed">
+      <Real unit="m/s" min="0.0" max="10.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index="23" -->
+    <ScalarVariable name="land_az_max" valueReference="33" description="Not accelerating: the low-passed |az_meas| below this (0.5 m/s2, six standard deviations of the filtered accelerometer noise)" causality="parameter" variability="fixed">
+      <Real unit="m/s2" min="0.0" max="100.0" start="0.5"/>
+    </ScalarVariable>
+    <!-- index="24" -->
+    <ScalarVariable name="land_az_tau" valueReference="34" description="Time constant of the accelerometer&apos;s low-pass (0.025 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="10.0" start="0.025"/>
+    </ScalarVariable>
+    <!-- index="25" -->
+    <ScalarVariable name="low_thrust" valueReference="35" description="Low thrust: the command below this share of m g (0.8, below the hover thrust of a vehicle 10 % light)" causality="parameter" variability="fixed">
+      <Real unit="1" min="0.0" max="1.0" start="0.8"/>
+    </ScalarVariable>
+    <!-- index="26" -->
+    <ScalarVariable name="t_contact" valueReference="36" description="How long the ground-contact conditions must hold (0.05 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="60.0" start="0.05"/>
+    </ScalarVariable>
+    <!-- index="27" -->
+    <ScalarVariable name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.1 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="60.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index="28" -->
+    <ScalarVariable name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.1 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="60.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index="29" -->
     <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">
       <Real unit="kg" min="1e-6" max="10000.0" start="0.068"/>
     </ScalarVariable>
-    <!-- index="17" -->
+    <!-- index="30" -->
     <ScalarVariable name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed">
       <Real unit="m/s2" min="0.01" max="100.0" start="9.81"/>
     </ScalarVariable>
@@ -94,9 +147,15 @@
   <ModelStructure>
     <Outputs>
       <Unknown index="7" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="7"/>
+      <Unknown index="17"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

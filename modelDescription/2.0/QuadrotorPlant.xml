@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="QuadrotorPlant" guid="{ed580af0-47e7-2187-e758-4b21b41a82e4}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="QuadrotorPlant" guid="{bbfc878b-6bc7-ab32-3245-bf60bd82d759}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="QuadrotorPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -41,7 +41,7 @@
       <Real unit="m/s"/>
     </ScalarVariable>
     <!-- index="5" -->
-    <ScalarVariable name="az" valueReference="4" description="Vertical acceleration (0 while resting on the ground)" causality="output" variability="continuous">
+    <ScalarVariable name="az" valueReference="4" description="Vertical acceleration (0 while resting on the ground); in the step that touched down, plus touchdown_speed / step size, the impact as a sampled accelerometer registers it" causality="output" variability="continuous">
       <Real unit="m/s2"/>
     </ScalarVariable>
     <!-- index="6" -->

@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{6def76ff-f86a-11a9-fa4b-c5b29d20de7a}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{85226c37-d694-7979-6465-53c828f3b973}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
+    <Unit name="1"/>
     <Unit name="N"/>
     <Unit name="N.s/m"/>
     <Unit name="N/(m.s)"/>
@@ -13,6 +14,7 @@
     <Unit name="s"/>
   </UnitDefinitions>
   <TypeDefinitions>
+    <Float64Type name="Dimensionless" unit="1"/>
     <Float64Type name="Force" unit="N"/>
     <Float64Type name="Unit_N_s_per_m" unit="N.s/m"/>
     <Float64Type name="Unit_N_per__m_s_" unit="N/(m.s)"/>
@@ -56,11 +58,30 @@
     <Boolean name="anti_windup" valueReference="25" description="Conditional integration: no integration while saturated further into the limit" causality="parameter" variability="fixed" start="true"/>
     <Float64 name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)" causality="parameter" variability="fixed" declaredType="Force" min="1e-9" max="10000.0" start="1.3065735071096325"/>
     <Float64 name="sample_time" valueReference="27" description="Controller period; every step must be this long (Parrot: 0.005 s)" causality="parameter" variability="fixed" declaredType="Time" min="1e-6" max="1.0" start="0.005"/>
+    <Float64 name="az_meas" valueReference="7" description="Measured vertical acceleration (az_imu from AltitudeSensing, or az from QuadrotorPlant); read by the land detector only" causality="input" variability="continuous" declaredType="Acceleration" start="0.0"/>
+    <Boolean name="landed" valueReference="8" description="The land detector declared the landing: thrust_cmd is 0 from then on (motor cut)" causality="output" variability="discrete"/>
+    <Float64 name="landed_time" valueReference="9" description="When the landing was declared (-1 until then)" causality="output" variability="discrete" declaredType="Time"/>
+    <Int32 name="detector_stage" valueReference="10" description="The land detector&apos;s stage: 0 flying, 1 ground contact (command ramping down), 2 maybe landed (command 0), 3 landed" causality="output" variability="discrete"/>
+    <Boolean name="land_detector" valueReference="30" description="The land detector and motor cut after the PID (on by default)" causality="parameter" variability="fixed" start="true"/>
+    <Float64 name="arm_height" valueReference="31" description="The detector is armed only while z_ref is below this and descending (0.2 m: a landing&apos;s final descent)" causality="parameter" variability="fixed" declaredType="Length" min="0.0" max="100.0" start="0.2"/>
+    <Float64 name="land_vz_max" valueReference="32" description="Still: |vz| below this (0.1 m/s, half the final descent speed)" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="10.0" start="0.1"/>
+    <Float64 name="land_az_max" valueReference="33" description="Not accelerating: the low-passed |az_meas| below this (0.5 m/s2, six standard deviations of the filtered accelerometer noise)" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.0" max="100.0" start="0.5"/>
+    <Float64 name="land_az_tau" valueReference="34" description="Time constant of the accelerometer&apos;s low-pass (0.025 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="10.0" start="0.025"/>
+    <Float64 name="low_thrust" valueReference="35" description="Low thrust: the command below this share of m g (0.8, below the hover thrust of a vehicle 10 % light)" causality="parameter" variability="fixed" declaredType="Dimensionless" min="0.0" max="1.0" start="0.8"/>
+    <Float64 name="t_contact" valueReference="36" description="How long the ground-contact conditions must hold (0.05 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.05"/>
+    <Float64 name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.1 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.1"/>
+    <Float64 name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.1 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.1"/>
     <Float64 name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed" declaredType="Mass" min="1e-6" max="10000.0" start="0.068"/>
     <Float64 name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.01" max="100.0" start="9.81"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="6" dependencies=""/>
+    <Output valueReference="8" dependencies=""/>
+    <Output valueReference="9" dependencies=""/>
+    <Output valueReference="10" dependencies=""/>
     <InitialUnknown valueReference="6"/>
+    <InitialUnknown valueReference="8"/>
+    <InitialUnknown valueReference="9"/>
+    <InitialUnknown valueReference="10"/>
   </ModelStructure>
 </fmiModelDescription>

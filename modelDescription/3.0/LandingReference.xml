@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{4878f962-6cd2-55be-88b5-36657dab37b9}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized, energy optimal; Parrot Rolling Spider defaults), open loop or replanned every step from the estimate" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="LandingReference" instantiationToken="{ddfed263-9e00-4e2e-cd06-711123690485}" description="Optimal landing altitude profiles for a quadrotor (minimum time, minimum energy, velocity penalized, energy optimal; Parrot Rolling Spider defaults), open loop or replanned every step from the estimate" generationTool="fmu-reference 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="LandingReference" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -49,7 +49,7 @@
     <Float64 name="vz_ref" valueReference="2" description="Vertical velocity reference" causality="output" variability="continuous" declaredType="Velocity"/>
     <Float64 name="az_ref" valueReference="3" description="Vertical acceleration reference" causality="output" variability="continuous" declaredType="Acceleration"/>
     <Float64 name="thrust_ff" valueReference="4" description="Feedforward thrust m (az_ref + g)" causality="output" variability="continuous" declaredType="Force"/>
-    <Boolean name="landed" valueReference="5" description="The descent is over (z_ref held at h_end)" causality="output" variability="discrete"/>
+    <Boolean name="landed" valueReference="5" description="The descent is over (z_ref held at h_end, or descending at land_speed from it)" causality="output" variability="discrete"/>
     <Float64 name="z_est" valueReference="6" description="Estimated altitude (AltitudeSensing&apos;s z_est; replan)" causality="input" variability="continuous" declaredType="Length" start="2.0"/>
     <Float64 name="vz_est" valueReference="7" description="Estimated vertical velocity (AltitudeSensing&apos;s vz_est; replan)" causality="input" variability="continuous" declaredType="Velocity" start="0.0"/>
     <Float64 name="az_meas" valueReference="8" description="Measured vertical acceleration, delayed like the estimate (AltitudeSensing&apos;s az_imu; replan)" causality="input" variability="continuous" declaredType="Acceleration" start="0.0"/>
@@ -64,6 +64,7 @@
     <Float64 name="beta" valueReference="24" description="Weight of the energy term (0: the profile&apos;s default)" causality="parameter" variability="fixed" declaredType="Dimensionless" min="0.0" max="1.0" start="0.0"/>
     <Float64 name="t_land" valueReference="25" description="Landing duration, velocity_penalized and energy_optimal (0: the optimum)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="86400.0" start="0.0"/>
     <Float64 name="v_touchdown" valueReference="26" description="Largest touchdown speed, energy_optimal only (0: touch down at rest)" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="100.0" start="0.0"/>
+    <Float64 name="land_speed" valueReference="35" description="After the descent, descend at this speed from h_end to the ground and below until the motors are cut (a landing; 0: hold h_end, the paper&apos;s hover)" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="1.0" start="0.0"/>
     <Enumeration name="guidance" valueReference="27" description="What the reference flies" causality="parameter" variability="fixed" declaredType="LandingGuidance" start="1"/>
     <Float64 name="thrust_reserve" valueReference="28" description="Share of the estimated thrust a replanned profile uses, the rest is the feedback&apos;s (0: the profile&apos;s default)" causality="parameter" variability="fixed" declaredType="Dimensionless" min="0.0" max="1.0" start="0.0"/>
     <Float64 name="thrust_max" valueReference="29" description="The most the altitude loop may command (replan; 0: 92 % of T_max, totalThrustMaxRelative)" causality="parameter" variability="fixed" declaredType="Force" min="0.0" max="1000000.0" start="0.0"/>

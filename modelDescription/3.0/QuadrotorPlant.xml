@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{cec57763-88b6-85af-c424-a5afb1a04ef6}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="QuadrotorPlant" instantiationToken="{e10ec393-672e-e1e6-b43e-ebafae55e3cb}" description="Vertical dynamics of a quadrotor (Parrot Rolling Spider defaults): thrust in, altitude out, with rotor limits, ground contact and rotor energy" generationTool="fmu-plant 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="QuadrotorPlant" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -41,7 +41,7 @@
     <Float64 name="thrust_cmd" valueReference="1" description="Commanded total thrust, held over each step and saturated to the rotors&apos; range" causality="input" variability="continuous" declaredType="Force" start="0.6670800000000001"/>
     <Float64 name="z" valueReference="2" description="Altitude above ground (up positive)" causality="output" variability="continuous" declaredType="Length"/>
     <Float64 name="vz" valueReference="3" description="Vertical velocity" causality="output" variability="continuous" declaredType="Velocity"/>
-    <Float64 name="az" valueReference="4" description="Vertical acceleration (0 while resting on the ground)" causality="output" variability="continuous" declaredType="Acceleration"/>
+    <Float64 name="az" valueReference="4" description="Vertical acceleration (0 while resting on the ground); in the step that touched down, plus touchdown_speed / step size, the impact as a sampled accelerometer registers it" causality="output" variability="continuous" declaredType="Acceleration"/>
     <Float64 name="thrust" valueReference="5" description="Actual total thrust" causality="output" variability="continuous" declaredType="Force"/>
     <Float64 name="omega" valueReference="6" description="Rotor speed" causality="output" variability="continuous" declaredType="AngularVelocity"/>
     <Float64 name="power" valueReference="7" description="Rotor power (shaft power / eta)" causality="output" variability="continuous" declaredType="Power"/>
