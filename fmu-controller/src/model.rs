@@ -19,8 +19,8 @@ use fmi_slave::{
     Causality as C, DefaultExperiment, EnumItem, EnumerationType, Model, ModelInfo, StateError, StateReader,
     StateWriter, Value, VarType, Variability as V, Variable,
 };
-use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains, Pid, Reference};
-use landing::land_detector::{DetectorInputs, DetectorState, LandDetector, LandDetectorConfig, Stage};
+use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Pid, Reference};
+use landing::land_detector::{DetectorState, LandDetector, LandDetectorConfig, Stage};
 use landing::Vehicle;
 
 /// The `derivative` enumeration (values 1, 2).
@@ -309,8 +309,7 @@ pub struct AltitudeController {
     input: [f64; 5],
     /// az_meas [m/s2].
     az_meas: f64,
-    pid: Pid,
-    detector: LandDetector,
+    controller: Controller,
     thrust_cmd: f64,
 }
 
@@ -330,8 +329,10 @@ impl Default for AltitudeController {
         AltitudeController {
             input: [2.0, 0.0, hover, 2.0, 0.0],
             az_meas: 0.0,
-            pid: settings.pid().expect("the Simulink defaults make a valid controller"),
-            detector: settings.detector(0.0).expect("the default detector is valid"),
+            controller: Controller {
+                pid: settings.pid().expect("the Simulink defaults make a valid controller"),
+                detector: settings.detector(0.0).expect("the default detector is valid"),
+            },
             thrust_cmd: hover,
             settings,
         }
@@ -364,10 +365,10 @@ impl Model for AltitudeController {
             vr::Z_REF..=vr::VZ => self.input[(vr - vr::Z_REF) as usize],
             vr::THRUST_CMD => self.thrust_cmd,
             vr::AZ_MEAS => self.az_meas,
-            vr::LANDED => return Value::Boolean(self.detector.landed()),
-            vr::LANDED_TIME => self.detector.landed_at().unwrap_or(-1.0),
+            vr::LANDED => return Value::Boolean(self.controller.detector.landed()),
+            vr::LANDED_TIME => self.controller.detector.landed_at().unwrap_or(-1.0),
             vr::DETECTOR_STAGE => {
-                return Value::Int32(match self.detector.stage() {
+                return Value::Int32(match self.controller.detector.stage() {
                     Stage::Flying => 0,
                     Stage::GroundContact { .. } => 1,
                     Stage::MaybeLanded { .. } => 2,
@@ -451,11 +452,13 @@ impl Model for AltitudeController {
     }
 
     fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {
-        self.pid = self.settings.pid()?;
         if !self.az_meas.is_finite() {
             return Err(format!("az_meas = {} must be finite", self.az_meas));
         }
-        self.detector = self.settings.detector(self.az_meas)?;
+        self.controller = Controller {
+            pid: self.settings.pid()?,
+            detector: self.settings.detector(self.az_meas)?,
+        };
         self.thrust_cmd = self.settings.mass * self.settings.g;
         Ok(())
     }
@@ -468,15 +471,12 @@ impl Model for AltitudeController {
             ));
         }
         let [z_ref, vz_ref, thrust_ff, z, vz] = self.input;
-        let u = self.pid.update(
-            &Reference {
-                z: z_ref,
-                vz: vz_ref,
-                thrust_ff,
-            },
-            z,
-            vz,
-        );
+        let r = Reference {
+            z: z_ref,
+            vz: vz_ref,
+            thrust_ff,
+        };
+        let u = self.controller.update(t + h, &r, z, vz, self.az_meas);
         if !(u.is_finite() && self.az_meas.is_finite()) {
             return Err(format!(
                 "the thrust command is not finite ({u}) for z_ref = {z_ref}, vz_ref = {vz_ref}, \
@@ -484,13 +484,7 @@ impl Model for AltitudeController {
                 self.az_meas
             ));
         }
-        let inputs = DetectorInputs {
-            z_ref,
-            vz_ref,
-            vz_est: vz,
-            az_meas: self.az_meas,
-        };
-        self.thrust_cmd = self.detector.update(t + h, &inputs, u);
+        self.thrust_cmd = u;
         Ok(())
     }
 
@@ -508,7 +502,7 @@ impl Model for AltitudeController {
         for x in self.input {
             w.f64(x);
         }
-        w.f64(self.pid.integral());
+        w.f64(self.controller.pid.integral());
         w.f64(self.thrust_cmd);
         let d = &s.detector;
         w.bool(d.enabled);
@@ -516,7 +510,7 @@ impl Model for AltitudeController {
             w.f64(x);
         }
         w.f64(self.az_meas);
-        let state = self.detector.state();
+        let state = self.controller.detector.state();
         let (stage, a, b) = match state.stage {
             Stage::Flying => (0, 0.0, 0.0),
             Stage::GroundContact { from, since } => (1, from, since),
@@ -605,8 +599,7 @@ impl Model for AltitudeController {
             settings,
             input,
             az_meas,
-            pid,
-            detector,
+            controller: Controller { pid, detector },
             thrust_cmd,
         })
     }

@@ -218,6 +218,37 @@ impl Pid {
     }
 }
 
+/// The altitude controller as flown: the PID of eq 60 and, after it, the land detector of
+/// [`crate::land_detector`], which ramps the PID's command down on ground contact and cuts it
+/// once landed.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    /// The PID.
+    pub pid: Pid,
+    /// The land detector.
+    pub detector: crate::land_detector::LandDetector,
+}
+
+impl Controller {
+    /// One period ending at `t_end` \[s\]: the PID's command for reference `r` and the measured
+    /// `z` \[m\], `vz` [m/s], through the detector with the accelerometer's `az` [m/s^2]. A
+    /// non-finite PID command is returned as it is (the caller refuses it).
+    #[inline]
+    pub fn update(&mut self, t_end: f64, r: &Reference, z: f64, vz: f64, az: f64) -> f64 {
+        let u = self.pid.update(r, z, vz);
+        if !u.is_finite() {
+            return u;
+        }
+        let seen = crate::land_detector::DetectorInputs {
+            z_ref: r.z,
+            vz_ref: r.vz,
+            vz_est: vz,
+            az_meas: az,
+        };
+        self.detector.update(t_end, &seen, u)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -403,8 +403,8 @@ impl VehicleVars {
 /// Each run sets the vehicle parameters the plant has to the scenario's plant vehicle, `z0` to
 /// the start altitude, `vz0` (if present) to 0 and `thrust_cmd` to the hover thrust, then
 /// initialises. Each period it sets `thrust_cmd`, steps and reads `z`, `vz`, `az`; the other
-/// outputs are read only for a trace, in a period ending at ground level (`z <= 0`, the only
-/// place a plant can rest on the ground) and at the end of a run
+/// outputs are read only for a trace, in a period ending near the ground (`z <= 1 mm`, where
+/// a touchdown leaves the plant) and at the end of a run
 /// ([`crate::sim::Backend::plant_output`]). The robust scenario sets change `m`, `omega_max`
 /// and `tau_motor`, and `--tau-motor` changes `tau_motor`: with a plant that lacks one of those
 /// they are refused before any run ([`FmuSet::check_scenario`]).
@@ -625,10 +625,21 @@ impl SensingVars {
 
 #[derive(Debug, Clone, Copy)]
 struct ControllerVars {
-    /// z_ref, vz_ref, thrust_ff, z, vz (one set call).
-    inputs: [u32; 5],
+    /// z_ref, vz_ref, thrust_ff, z, vz and, when the controller has one, az_meas (one set
+    /// call of the first `n_inputs`).
+    inputs: [u32; 6],
+    n_inputs: usize,
     thrust_cmd: Var,
+    /// When the land detector cut the motors (optional, with `az_meas`: without them the
+    /// controller has no land detector and a landing is never declared).
+    landed_time: Option<Var>,
 }
+
+/// The land detector's accelerometer input and its declaration time (optional together).
+const CONTROLLER_LAND_DETECTOR: [Spec; 2] = [
+    spec("az_meas", "input", REAL, Some("m/s2")),
+    spec("landed_time", "output", REAL, Some("s")),
+];
 
 const CONTROLLER_SPECS: [Spec; 16] = [
     spec("z_ref", "input", REAL, Some("m")),
@@ -652,9 +663,20 @@ const CONTROLLER_SPECS: [Spec; 16] = [
 impl ControllerVars {
     fn map(desc: &Description, fmu: &str) -> Result<Self> {
         let v = lookup_all(desc, fmu, &CONTROLLER_SPECS)?;
+        let [az, landed] = CONTROLLER_LAND_DETECTOR.map(|s| find(desc, fmu, &s, Units::IfDeclared, &mut Vec::new()));
+        let detector = az?.zip(landed?);
         Ok(ControllerVars {
-            inputs: [v[0].vr, v[1].vr, v[2].vr, v[3].vr, v[4].vr],
+            inputs: [
+                v[0].vr,
+                v[1].vr,
+                v[2].vr,
+                v[3].vr,
+                v[4].vr,
+                detector.map_or(0, |(a, _)| a.vr),
+            ],
+            n_inputs: if detector.is_some() { 6 } else { 5 },
             thrust_cmd: v[5],
+            landed_time: detector.map(|(_, l)| l),
         })
     }
 }
@@ -1264,7 +1286,8 @@ impl Backend for FmuBackend {
         // The plant holds the controller's command at t = 0, the hover thrust, over the first step.
         Self::apply(&mut self.plant, &set.plant.desc, &st.plant, &["thrust_cmd"])?;
         Self::apply(&mut self.reference, &set.reference.desc, &st.reference, &[])?;
-        Self::apply(&mut self.controller, &set.controller.desc, &st.controller, &[])?;
+        // The land detector's accelerometer filter starts from the plant's acceleration at t = 0.
+        Self::apply(&mut self.controller, &set.controller.desc, &st.controller, &["az_meas"])?;
         self.guided = s.guidance == GuidanceMode::Replan;
         self.plant.initialize(None)?;
         self.reference.initialize(None)?;
@@ -1335,13 +1358,24 @@ impl Backend for FmuBackend {
         self.read_sensing()
     }
 
-    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64> {
+    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64, az: f64) -> Result<f64> {
+        let n = self.cv.n_inputs;
         self.controller
-            .set_reals(&self.cv.inputs, &[r.z, r.vz, r.thrust_ff, z, vz])?;
+            .set_reals(&self.cv.inputs[..n], &[r.z, r.vz, r.thrust_ff, z, vz, az][..n])?;
         self.controller.do_step(t, h)?;
         let mut u = [0.0];
         self.controller.get_reals(&[self.cv.thrust_cmd.vr], &mut u)?;
         Ok(u[0])
+    }
+
+    fn controller_landed(&mut self) -> Result<Option<f64>> {
+        let Some(v) = self.cv.landed_time else {
+            return Ok(None);
+        };
+        let mut at = [0.0];
+        self.controller.get_reals(&[v.vr], &mut at)?;
+        // -1 until the landing is declared.
+        Ok((at[0] >= 0.0).then_some(at[0]))
     }
 }
 

@@ -38,8 +38,9 @@
 use crate::error::{Error, Result};
 use crate::scenario::{GuidanceMode, InitialInputs, SensingMode};
 use crate::scenario::{Metric, Scenario};
-use landing::control::{Feedforward, Gains, Pid, Reference};
+use landing::control::{Controller, Feedforward, Gains, Reference};
 use landing::guidance::{Guidance, GuidanceInputs};
+use landing::profiles::FinalDescent;
 use landing::{PlantOutput, Profile, ProfileKind, Sensing, SensingOutput, Vehicle};
 use serde::Serialize;
 use std::sync::Arc;
@@ -49,7 +50,7 @@ pub const SETTLING_BAND: f64 = 0.01;
 
 /// What the loop reads of the plant every period: the sensing chain samples z and az, the
 /// score and the ideal loop's measurement use z and vz. The other outputs are read only when a
-/// trace is recorded, when the plant is at ground level (z <= 0: whether it rests there) and at
+/// trace is recorded, near the ground (z <= [`NEAR_GROUND`]: its touchdowns) and at
 /// the end of a run ([`Backend::plant_output`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Kinematics {
@@ -156,9 +157,13 @@ pub trait Backend {
     fn step_sensing(&mut self, t: f64, h: f64, z: f64, az: f64) -> Result<Estimate>;
     /// Every output of the sensing chain now (realistic loop only).
     fn sensing_output(&mut self) -> Result<SensingOutput>;
-    /// Steps the controller over `[t, t + h]` holding the reference `r` and the measured
-    /// altitude `z` \[m\] and velocity `vz` [m/s] at `t`; its command at `t + h` \[N\].
-    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64>;
+    /// Steps the controller over `[t, t + h]` holding the reference `r`, the measured
+    /// altitude `z` \[m\] and velocity `vz` [m/s] and the accelerometer `az` [m/s^2] (the land
+    /// detector's) at `t`; its command at `t + h` \[N\].
+    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64, az: f64) -> Result<f64>;
+    /// When the controller's land detector declared the landing and cut the motors \[s\] (None:
+    /// not landed, or a controller without a land detector). Read only once the command is 0.
+    fn controller_landed(&mut self) -> Result<Option<f64>>;
 }
 
 /// The profile-defining part of a scenario (the native backend rebuilds its profile only when
@@ -170,7 +175,8 @@ struct ProfileKey {
     beta: Option<f64>,
     t_land: Option<f64>,
     h_start: f64,
-    h_end: f64,
+    /// Where the profile ends (a landing's flare height).
+    profile_end: f64,
     t_start: f64,
 }
 
@@ -182,7 +188,7 @@ impl ProfileKey {
             beta: s.beta,
             t_land: s.t_land,
             h_start: s.h_start,
-            h_end: s.h_end,
+            profile_end: s.profile_end(),
             t_start: s.t_start,
         }
     }
@@ -193,16 +199,17 @@ pub fn same_reference(a: &Scenario, b: &Scenario) -> bool {
     ProfileKey::of(a) == ProfileKey::of(b)
 }
 
-/// The baseline backend: `landing::Plant`, a `landing` profile or `landing::guidance`,
-/// `landing::Sensing` and `landing::control::Pid`.
+/// The baseline backend: `landing::Plant`, a `landing` profile or `landing::guidance` (with
+/// its final descent), `landing::Sensing` and `landing::control::Controller`.
 #[derive(Debug, Default)]
 pub struct NativeBackend {
     profile: Option<(ProfileKey, Arc<dyn Profile>)>,
     /// The guidance of a replanning run (None: the open-loop profile).
     guidance: Option<Guidance>,
+    final_descent: Option<FinalDescent>,
     plant: Option<landing::Plant>,
     sensing: Option<Sensing>,
-    pid: Option<Pid>,
+    controller: Option<Controller>,
     t: f64,
 }
 
@@ -217,9 +224,10 @@ impl NativeBackend {
         NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             guidance: None,
+            final_descent: None,
             plant: None,
             sensing: None,
-            pid: None,
+            controller: None,
             t: 0.0,
         }
     }
@@ -253,15 +261,18 @@ impl Backend for NativeBackend {
             SensingMode::Realistic => Some(Sensing::new(scenario.sensor_for(seed), out.z, out.vz, out.az)?),
             SensingMode::Ideal => None,
         };
-        self.pid = Some(scenario.pid(gains)?);
+        self.controller = Some(scenario.controller(gains, out.az)?);
         self.t = 0.0;
-        let (reference, duration) = match &self.guidance {
-            Some(g) => (Reference::from(g.output().sample), g.planned_duration()),
+        let mut final_descent = FinalDescent::new(scenario.reference_land_speed())?;
+        let (sample, duration) = match &self.guidance {
+            Some(g) => (g.output().sample, g.planned_duration()),
             None => {
                 let profile = self.profile()?;
-                (profile.sample(0.0).into(), profile.duration())
+                (profile.sample(0.0), profile.duration())
             }
         };
+        let reference = Reference::from(final_descent.apply(0.0, sample));
+        self.final_descent = Some(final_descent);
         Ok(Started {
             reference,
             plant: out,
@@ -273,10 +284,12 @@ impl Backend for NativeBackend {
 
     fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference> {
         self.t = t + h;
-        if let Some(g) = self.guidance.as_mut() {
-            return Ok(g.step(t, h, input)?.sample.into());
-        }
-        Ok(self.profile()?.sample(t + h).into())
+        let sample = match self.guidance.as_mut() {
+            Some(g) => g.step(t, h, input)?.sample,
+            None => self.profile()?.sample(t + h),
+        };
+        let f = self.final_descent.as_mut().ok_or_else(|| not_started(t))?;
+        Ok(f.apply(t + h, sample).into())
     }
 
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics> {
@@ -303,9 +316,15 @@ impl Backend for NativeBackend {
         self.sensing.as_ref().map(Sensing::output).ok_or_else(|| no_sensing(t))
     }
 
-    fn step_controller(&mut self, t: f64, _h: f64, r: &Reference, z: f64, vz: f64) -> Result<f64> {
-        let pid = self.pid.as_mut().ok_or_else(|| not_started(t))?;
-        Ok(pid.update(r, z, vz))
+    fn step_controller(&mut self, t: f64, h: f64, r: &Reference, z: f64, vz: f64, az: f64) -> Result<f64> {
+        let c = self.controller.as_mut().ok_or_else(|| not_started(t))?;
+        Ok(c.update(t + h, r, z, vz, az))
+    }
+
+    fn controller_landed(&mut self) -> Result<Option<f64>> {
+        let t = self.t;
+        let c = self.controller.as_ref().ok_or_else(|| not_started(t))?;
+        Ok(c.detector.landed_at())
     }
 }
 
@@ -466,7 +485,8 @@ pub struct Metrics {
     /// Time after `t_start` at which z - h_end first drops below 0.01 m \[s\] (Table 1's
     /// criterion; None: never).
     pub landing_time: Option<f64>,
-    /// Speed at the last touchdown [m/s] (meaningful with h_end = 0; None: never touched down).
+    /// The hardest touchdown's speed [m/s] (meaningful with h_end = 0; None: never touched
+    /// down).
     pub touchdown_speed: Option<f64>,
     /// Rotor energy over the whole run \[J\].
     pub energy: f64,
@@ -485,13 +505,33 @@ pub struct Metrics {
     pub horizon: f64,
     /// Number of controller periods.
     pub steps: usize,
+    /// The first touchdown, after `t_start` \[s\] (None: never touched down).
+    pub touchdown_time: Option<f64>,
+    /// When the land detector cut the motors, after `t_start` \[s\] (None: never).
+    pub cut_time: Option<f64>,
+    /// The plant's altitude when the motors were cut \[m\] (above [`FALSE_LANDING`]: a motor
+    /// cut in the air).
+    pub cut_height: Option<f64>,
+    /// From the first touchdown to the motor cut \[s\] (None: no touchdown or no cut).
+    pub cut_delay: Option<f64>,
+    /// Rotor energy from `t_start` to the motor cut \[J\].
+    pub energy_to_cut: Option<f64>,
+    /// The altitude the controller saw at the first touchdown \[m\]: the estimator's error
+    /// there (the plant is at 0).
+    pub touchdown_error: Option<f64>,
+    /// Left the ground again after a touchdown.
+    pub lifted_off: bool,
 }
+
+/// A motor cut above this altitude is a false landing \[m\]: 2 cm.
+pub const FALSE_LANDING: f64 = 0.02;
 
 impl Metrics {
     /// The metrics of several runs (noise seeds, scenarios) as one: the mean of the integrals,
-    /// energy, effort and chatter; the worst peak error, undershoot, saturation time, settling
-    /// and landing time and touchdown speed (a time is None if any run lacks it). None for no
-    /// runs.
+    /// energy, effort, chatter and energy to the cut; the worst peak error, undershoot,
+    /// saturation time, settling and landing time, touchdown speed, cut time, height and delay
+    /// and touchdown error (a value is None if any run lacks it); lifted off if any did. None
+    /// for no runs.
     pub fn aggregate(runs: &[Metrics]) -> Option<Metrics> {
         let first = *runs.first()?;
         let n = runs.len() as f64;
@@ -522,6 +562,17 @@ impl Metrics {
             saturation_time: worst(|m| m.saturation_time),
             horizon: first.horizon,
             steps: first.steps,
+            touchdown_time: worst_opt(|m| m.touchdown_time),
+            cut_time: worst_opt(|m| m.cut_time),
+            cut_height: worst_opt(|m| m.cut_height),
+            cut_delay: worst_opt(|m| m.cut_delay),
+            energy_to_cut: runs
+                .iter()
+                .map(|m| m.energy_to_cut)
+                .sum::<Option<f64>>()
+                .map(|e| e / n),
+            touchdown_error: worst_opt(|m| m.touchdown_error.map(f64::abs)),
+            lifted_off: runs.iter().any(|m| m.lifted_off),
         })
     }
 
@@ -554,7 +605,6 @@ struct Scorer {
     /// First sample time after the last one outside the settling band.
     settle_from: Option<f64>,
     landing: Option<f64>,
-    touched: bool,
 }
 
 impl Scorer {
@@ -567,15 +617,14 @@ impl Scorer {
             t_start: s.t_start,
             settle_from: None,
             landing: None,
-            touched: false,
         }
     }
 
-    /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` \[m\], and whether
-    /// the plant rests on the ground. True when this sample is the landing (the first below
-    /// h_end + 1 cm after t_start).
-    fn push(&mut self, t: f64, z_ref: f64, z: f64, on_ground: bool) -> bool {
-        let e = z_ref - z;
+    /// The sample at `t`: the reference altitude `z_ref` and the plant's `z` \[m\]. True when
+    /// this sample is the landing (the first below h_end + 1 cm after t_start).
+    fn push(&mut self, t: f64, z_ref: f64, z: f64) -> bool {
+        // A landing's final descent continues below the ground: the reference there is the ground.
+        let e = z_ref.max(0.0) - z;
         self.integrals.push(t, e);
         self.peak = self.peak.max(e.abs());
         self.undershoot = self.undershoot.max(self.h_end - z);
@@ -585,7 +634,6 @@ impl Scorer {
         } else if self.settle_from.is_none() {
             self.settle_from = Some(t);
         }
-        self.touched |= on_ground;
         if self.landing.is_none() && t >= self.t_start && z - self.h_end < SETTLING_BAND {
             self.landing = Some(t - self.t_start);
             return true;
@@ -611,7 +659,7 @@ impl Scorer {
             undershoot: self.undershoot.max(0.0),
             settling_time: self.settle_from.map(|t| (t - self.t_start).max(0.0)),
             landing_time: self.landing,
-            touchdown_speed: (self.touched || last.touchdown_speed > 0.0).then_some(last.touchdown_speed),
+            touchdown_speed: None,
             energy: last.energy,
             descent_energy: None,
             effort,
@@ -619,6 +667,57 @@ impl Scorer {
             saturation_time: saturated,
             horizon,
             steps,
+            touchdown_time: None,
+            cut_time: None,
+            cut_height: None,
+            cut_delay: None,
+            energy_to_cut: None,
+            touchdown_error: None,
+            lifted_off: false,
+        }
+    }
+}
+
+/// Below this altitude \[m\] the loop reads every plant output each period (1 mm): a touchdown
+/// leaves the plant there at the end of its step, resting or, when its thrust exceeds its
+/// weight, lifted off again by micrometres.
+pub const NEAR_GROUND: f64 = 1e-3;
+
+/// What a run's touchdowns and motor cut were (filled while it runs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Touchdown {
+    /// The first sample after a touchdown \[s\], and the altitude the controller saw then \[m\].
+    first: Option<(f64, f64)>,
+    /// The hardest touchdown's speed so far [m/s].
+    hardest: Option<f64>,
+    lifted_off: bool,
+    /// The cut's time \[s\], the plant's altitude \[m\] and energy \[J\] then.
+    cut: Option<(f64, f64, f64)>,
+}
+
+impl Touchdown {
+    /// The sample at `t`: the plant's outputs if read (`full`), its altitude `z` \[m\] and the
+    /// altitude the controller saw \[m\].
+    fn push(&mut self, t: f64, full: Option<&PlantOutput>, z: f64, seen_z: f64) {
+        if let Some(f) = full.filter(|f| f.touchdown_speed > 0.0) {
+            self.first.get_or_insert((t, seen_z));
+            self.hardest = Some(self.hardest.unwrap_or(0.0).max(f.touchdown_speed));
+        }
+        if self.first.is_some() && z > SETTLING_BAND {
+            self.lifted_off = true;
+        }
+    }
+
+    fn finish(&self, m: &mut Metrics, t_start: f64, energy_at_start: Option<f64>) {
+        m.touchdown_speed = self.hardest;
+        m.touchdown_error = self.first.map(|(_, e)| e);
+        m.touchdown_time = self.first.map(|(t, _)| t - t_start);
+        m.lifted_off = self.lifted_off;
+        if let Some((t, z, e)) = self.cut {
+            m.cut_time = Some(t - t_start);
+            m.cut_height = Some(z);
+            m.cut_delay = self.first.map(|(td, _)| t - td).filter(|d| *d >= 0.0);
+            m.energy_to_cut = energy_at_start.map(|e0| e - e0);
         }
     }
 }
@@ -689,6 +788,10 @@ pub fn simulate_seed<B: Backend + ?Sized>(
     // The rotor energy at the start of the descent and when it first reaches h_end (the
     // descent's energy), read from the plant at those two instants.
     let (mut energy_at_start, mut energy_at_landing) = (None, None);
+    let mut touchdown = Touchdown::default();
+    // Only a landing arms the controller's land detector: elsewhere a zero command is a
+    // saturation, not a cut, and is not asked about.
+    let watch_cut = scenario.is_landing();
     for k in 0..steps {
         let (seen, az_seen) = match estimate {
             Some(e) => (Measured { z: e.z, vz: e.vz }, e.az),
@@ -704,7 +807,8 @@ pub fn simulate_seed<B: Backend + ?Sized>(
         if u <= 0.0 || u >= u_max {
             saturated += dt;
         }
-        let landed_now = scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+        let landed_now = scorer.push(t, r.z, p.z);
+        touchdown.push(t, full.as_ref(), p.z, seen.z);
         if energy_at_start.is_none() && t >= scenario.t_start {
             energy_at_start = Some(energy_now(backend, &full).map_err(|e| at(t, e))?);
         }
@@ -731,10 +835,16 @@ pub fn simulate_seed<B: Backend + ?Sized>(
             *e = backend.step_sensing(t, dt, held_p.z, held_p.az).map_err(|e| at(t, e))?;
         }
         u = backend
-            .step_controller(t, dt, &held_r, held_m.z, held_m.vz)
+            .step_controller(t, dt, &held_r, held_m.z, held_m.vz, held_az)
             .map_err(|e| at(t, e))?;
         if !u.is_finite() {
             return Err(non_finite_command(t, u, &seen));
+        }
+        if watch_cut && u == 0.0 && touchdown.cut.is_none() {
+            if let Some(cut_at) = backend.controller_landed().map_err(|e| at(t, e))? {
+                let now = backend.plant_output().map_err(|e| at(t, e))?;
+                touchdown.cut = Some((cut_at, now.z, now.energy));
+            }
         }
         feedback = u - match scenario.controller.feedforward {
             Feedforward::Hover => hover,
@@ -748,7 +858,7 @@ pub fn simulate_seed<B: Backend + ?Sized>(
         };
         r = backend.step_reference(t, dt, &guidance_input).map_err(|e| at(t, e))?;
         t += dt;
-        full = if record || p.z <= 0.0 {
+        full = if record || p.z <= NEAR_GROUND {
             Some(backend.plant_output().map_err(|e| at(t, e))?)
         } else {
             None
@@ -757,11 +867,12 @@ pub fn simulate_seed<B: Backend + ?Sized>(
             z_sonar = backend.sensing_output().map_err(|e| at(t, e))?.z_sonar;
         }
     }
-    let landed_now = scorer.push(t, r.z, p.z, full.is_some_and(|f| f.on_ground));
+    let landed_now = scorer.push(t, r.z, p.z);
     let last = match full {
         Some(f) => f,
         None => backend.plant_output().map_err(|e| at(t, e))?,
     };
+    touchdown.push(t, Some(&last), p.z, estimate.map_or(p.z, |e| e.z));
     if landed_now {
         energy_at_landing = Some(last.energy);
     }
@@ -773,6 +884,7 @@ pub fn simulate_seed<B: Backend + ?Sized>(
     let chatter = (chatter / steps as f64).sqrt();
     let mut metrics = scorer.finish(&last, t, steps, effort, chatter, saturated);
     metrics.descent_energy = descent_energy;
+    touchdown.finish(&mut metrics, scenario.t_start, energy_at_start);
     Ok(Run { metrics, trace })
 }
 

@@ -75,7 +75,8 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
     reference.extend([
         ("profile", Start::Integer(profile_enum(s.profile))),
         ("h_start", Start::Real(s.h_start)),
-        ("h_end", Start::Real(s.h_end)),
+        ("h_end", Start::Real(s.profile_end())),
+        ("land_speed", Start::Real(s.reference_land_speed())),
         ("t_start", Start::Real(s.t_start)),
         // 0 selects the profile's default beta and the optimal t_land.
         ("beta", Start::Real(s.beta.unwrap_or(0.0))),
@@ -119,6 +120,7 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         }
     };
     let o = &s.controller;
+    let d = &s.land_detector;
     let controller = vec![
         ("Kp", Start::Real(gains.kp)),
         ("Ki", Start::Real(gains.ki)),
@@ -147,6 +149,16 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         ("thrust_ff", Start::Real(hover)),
         ("z", Start::Real(plant0.z)),
         ("vz", Start::Real(plant0.vz)),
+        ("az_meas", Start::Real(plant0.az)),
+        ("land_detector", Start::Boolean(d.enabled)),
+        ("arm_height", Start::Real(d.arm_height)),
+        ("land_vz_max", Start::Real(d.vz_max)),
+        ("land_az_max", Start::Real(d.az_max)),
+        ("land_az_tau", Start::Real(d.az_tau)),
+        ("low_thrust", Start::Real(d.low_thrust)),
+        ("t_contact", Start::Real(d.t_contact)),
+        ("t_ramp", Start::Real(d.t_ramp)),
+        ("t_maybe", Start::Real(d.t_maybe)),
     ];
     Ok(Starts {
         plant,

@@ -60,6 +60,58 @@ pub struct LandingScore {
     /// Mean of each run's landing time over its true vehicle's minimum time
     /// ([`crate::optimum::minimum_time`]).
     pub time_vs_minimum: Option<f64>,
+    /// To the ground (landing scenarios, `h_end = 0`; None otherwise).
+    pub touchdown: Option<TouchdownScore>,
+}
+
+/// What the held-out runs of a landing to the ground say about its end.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TouchdownScore {
+    /// The hardest touchdown over the runs [m/s] (None: a run never touched down).
+    pub worst_touchdown_speed_m_s: Option<f64>,
+    /// The mean of each run's hardest touchdown [m/s].
+    pub mean_touchdown_speed_m_s: Option<f64>,
+    /// Runs whose motors were cut above [`crate::sim::FALSE_LANDING`] (2 cm).
+    pub false_landings: usize,
+    /// Runs whose motors were never cut.
+    pub not_cut: usize,
+    /// Runs that left the ground again (above 1 cm) after touching down.
+    pub lift_offs: usize,
+    /// The longest time from touchdown to motor cut \[s\].
+    pub worst_cut_delay_s: Option<f64>,
+    /// Mean rotor energy from the start of the descent to the motor cut \[J\].
+    pub mean_energy_to_cut_j: Option<f64>,
+    /// Mean time from the start of the descent to the motor cut \[s\].
+    pub mean_time_to_cut_s: Option<f64>,
+    /// The estimator's altitude error at touchdown: mean of |error| and worst \[m\].
+    pub mean_touchdown_error_m: Option<f64>,
+    /// The worst |error| \[m\].
+    pub worst_touchdown_error_m: Option<f64>,
+}
+
+impl TouchdownScore {
+    /// The touchdowns of `runs`.
+    pub fn of(runs: &[&Metrics]) -> Self {
+        let mean = |xs: Vec<f64>| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
+        let all = |f: fn(&Metrics) -> Option<f64>| runs.iter().map(|m| f(m)).collect::<Option<Vec<f64>>>();
+        let some = |f: fn(&Metrics) -> Option<f64>| runs.iter().filter_map(|m| f(m)).collect::<Vec<f64>>();
+        let max = |xs: Vec<f64>| xs.into_iter().reduce(f64::max);
+        TouchdownScore {
+            worst_touchdown_speed_m_s: all(|m| m.touchdown_speed).and_then(max),
+            mean_touchdown_speed_m_s: mean(some(|m| m.touchdown_speed)),
+            false_landings: runs
+                .iter()
+                .filter(|m| m.cut_height.is_some_and(|z| z > crate::sim::FALSE_LANDING))
+                .count(),
+            not_cut: runs.iter().filter(|m| m.cut_time.is_none()).count(),
+            lift_offs: runs.iter().filter(|m| m.lifted_off).count(),
+            worst_cut_delay_s: max(some(|m| m.cut_delay)),
+            mean_energy_to_cut_j: mean(some(|m| m.energy_to_cut)),
+            mean_time_to_cut_s: mean(some(|m| m.cut_time)),
+            mean_touchdown_error_m: mean(some(|m| m.touchdown_error.map(f64::abs))),
+            worst_touchdown_error_m: max(some(|m| m.touchdown_error.map(f64::abs))),
+        }
+    }
 }
 
 impl LandingScore {
@@ -68,6 +120,7 @@ impl LandingScore {
         let mean = |xs: &[f64]| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
         let (mut times, mut energies, mut e_ratio, mut t_ratio) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut crashes, mut not_landed, mut worst) = (0, 0, 0.0f64);
+        let landing = runs.iter().any(|(spec, _)| spec.scenario.is_landing());
         for (spec, m) in runs {
             let s = &spec.scenario;
             worst = worst.max(m.undershoot);
@@ -95,6 +148,7 @@ impl LandingScore {
             mean_energy_j: mean(&energies),
             energy_vs_optimum: mean(&e_ratio),
             time_vs_minimum: mean(&t_ratio),
+            touchdown: landing.then(|| TouchdownScore::of(&runs.iter().map(|(_, m)| *m).collect::<Vec<_>>())),
         })
     }
 }

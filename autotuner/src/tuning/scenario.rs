@@ -12,9 +12,17 @@
 //! seeded noise averaged over several seeds), its thrust is limited to 92 % of T_max, and the
 //! reference is planned for that usable thrust. [`Scenario::ideal`] is the paper's ideal loop:
 //! exact, instantaneous measurements and the whole thrust range.
+//!
+//! `h_end = 0` is a **landing to the ground**: the profile ends at the flare height `flare`
+//! (0.1 m) and the reference then descends at `land_speed` (0.2 m/s) until the controller's
+//! land detector cuts the motors ([`landing::profiles::FinalDescent`],
+//! [`landing::land_detector`]); the run is scored to the ground. `h_end > 0` is the paper's
+//! descent to a hover at `h_end` (0.5 m for Table 2), where the detector never arms.
 
 use crate::error::{check_range, Error, Result};
-use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains, Pid};
+use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Pid};
+use landing::land_detector::{LandDetector, LandDetectorConfig};
+use landing::profiles::MAX_LAND_SPEED;
 use landing::guidance::{Guidance, GuidanceConfig};
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
@@ -39,6 +47,16 @@ pub const PARROT_THRUST_MARGIN: f64 = 0.92;
 /// (the estimator's error: Table 2's minimum-energy gains dip 1.1 cm below 0.5 m after the
 /// descent is over), so the ideal loop's 1 cm would price the noise, not the landing.
 pub const REALISTIC_UNDERSHOOT_TOLERANCE: f64 = 0.02;
+
+/// The flare height of a landing to the ground \[m\]: 0.1 m, where the profile ends at rest and
+/// the final descent at [`LAND_SPEED`] begins; above the estimator's worst error near the
+/// ground (a few centimetres, docs/landing.md), so that the profile's braking ends in the air.
+pub const FLARE: f64 = 0.1;
+
+/// The final descent's speed \[m/s\]: 0.2 m/s, below the 0.3 m/s touchdown target with room for
+/// the tracking error (PX4's and ArduPilot's defaults, 0.7 and 0.5 m/s, are for larger
+/// vehicles with landing gear).
+pub const LAND_SPEED: f64 = 0.2;
 
 /// What the controller measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -255,6 +273,12 @@ pub struct Scenario {
     /// The share of the estimated thrust the guidance plans with, in (0, 1]; None: the
     /// profile's [`landing::guidance::default_reserve`].
     pub thrust_reserve: Option<f64>,
+    /// A landing's flare height \[m\] ([`FLARE`]; used with `h_end = 0`).
+    pub flare: f64,
+    /// A landing's final descent speed [m/s] ([`LAND_SPEED`]; used with `h_end = 0`).
+    pub land_speed: f64,
+    /// The controller's land detector (armed only in a landing's final descent).
+    pub land_detector: LandDetectorConfig,
 }
 
 impl Scenario {
@@ -306,6 +330,32 @@ impl Scenario {
             initial_inputs: InitialInputs::Outputs,
             guidance: GuidanceMode::OpenLoop,
             thrust_reserve: None,
+            flare: FLARE,
+            land_speed: LAND_SPEED,
+            land_detector: LandDetectorConfig::default(),
+        }
+    }
+
+    /// A landing to the ground (`h_end = 0`): flare, final descent, land detector, motor cut.
+    pub fn is_landing(&self) -> bool {
+        self.h_end == 0.0
+    }
+
+    /// Where the reference's profile ends \[m\]: the flare height of a landing, else `h_end`.
+    pub fn profile_end(&self) -> f64 {
+        if self.is_landing() {
+            self.flare
+        } else {
+            self.h_end
+        }
+    }
+
+    /// The reference's final descent speed [m/s] (0: it holds `h_end`).
+    pub fn reference_land_speed(&self) -> f64 {
+        if self.is_landing() {
+            self.land_speed
+        } else {
+            0.0
         }
     }
 
@@ -357,6 +407,15 @@ impl Scenario {
     /// (the controller knows the nominal vehicle, not the plant's payload or battery state).
     pub fn thrust_limit(&self) -> f64 {
         self.thrust_margin * self.vehicle.thrust_max()
+    }
+
+    /// The controller as flown: [`Scenario::pid`] and the land detector (for the nominal
+    /// vehicle's hover thrust), its accelerometer filter starting at `az0` [m/s^2].
+    pub fn controller(&self, gains: &Gains, az0: f64) -> Result<Controller> {
+        Ok(Controller {
+            pid: self.pid(gains)?,
+            detector: LandDetector::new(self.land_detector, self.vehicle.hover_thrust(), self.dt, az0)?,
+        })
     }
 
     /// The controller of eq 60 with `gains` for this scenario: period `dt`, the nominal
@@ -530,6 +589,26 @@ impl Scenario {
             ));
         }
         check_range("chatter_weight", self.chatter_weight, 0.0, 1e12, "")?;
+        self.land_detector.validate()?;
+        if self.is_landing() {
+            check_range(
+                "flare",
+                self.flare,
+                landing::profiles::MIN_HEIGHT,
+                self.h_start - landing::profiles::MIN_HEIGHT,
+                "m",
+            )?;
+            if !(self.land_speed.is_finite() && self.land_speed > 0.0 && self.land_speed <= MAX_LAND_SPEED) {
+                return Err(Error::invalid(
+                    "land_speed",
+                    self.land_speed,
+                    format!(
+                        "must be in (0, {MAX_LAND_SPEED}] m/s (the plant's ground contact stops the vehicle dead: \
+                         a model of a landing only at speeds a landing gear takes)"
+                    ),
+                ));
+            }
+        }
         let r = self.reserve();
         if !(r.is_finite() && r > 0.0 && r <= 1.0) {
             return Err(Error::invalid("thrust_reserve", r, "must be in (0, 1]"));
@@ -539,6 +618,22 @@ impl Scenario {
         }
         let profile = self.build_profile()?;
         let horizon = self.horizon_for(profile.duration());
+        if self.is_landing() && self.land_detector.enabled {
+            // The final descent from the flare and the detector's stages must fit in the run.
+            let needed = self.flare / self.land_speed + self.land_detector.trigger_time();
+            let after = horizon - self.t_start - profile.duration();
+            if needed > after {
+                return Err(Error::invalid(
+                    "tail",
+                    self.tail,
+                    format!(
+                        "leaves {after:.3} s after the profile; a landing needs at least {needed:.3} s (flare / \
+                         land_speed + the land detector's hold times t_contact + t_ramp + t_maybe) to reach the \
+                         ground and cut the motors"
+                    ),
+                ));
+            }
+        }
         if horizon / self.dt > MAX_STEPS {
             return Err(Error::invalid(
                 "horizon",
@@ -553,9 +648,9 @@ impl Scenario {
         Ok(())
     }
 
-    /// The descent of the reference.
+    /// The descent of the reference's profile (to the flare height in a landing).
     pub fn descent(&self) -> Result<Descent> {
-        Ok(Descent::new(self.h_start, self.h_end, self.t_start)?)
+        Ok(Descent::new(self.h_start, self.profile_end(), self.t_start)?)
     }
 
     /// The reference profile (native `landing` code).
@@ -610,6 +705,17 @@ impl Scenario {
             "initial_inputs": self.initial_inputs,
             "guidance": self.guidance,
             "thrust_reserve": self.reserve(),
+            "landing": self.is_landing().then(|| {
+                let d = &self.land_detector;
+                serde_json::json!({
+                    "flare_m": self.flare, "land_speed_m_s": self.land_speed,
+                    "land_detector": {
+                        "enabled": d.enabled, "arm_height_m": d.arm_height, "vz_max_m_s": d.vz_max,
+                        "az_max_m_s2": d.az_max, "az_tau_s": d.az_tau, "low_thrust": d.low_thrust,
+                        "t_contact_s": d.t_contact, "t_ramp_s": d.t_ramp, "t_maybe_s": d.t_maybe,
+                    },
+                })
+            }),
             "noise_seeds": self.seeds().collect::<Vec<_>>(),
             "sensor": (self.sensing == SensingMode::Realistic).then(|| {
                 let c = self.sensor_for(self.sensor.seed);
