@@ -3,9 +3,10 @@
 //! model's sensors, estimator and motors"):
 //!
 //! ```text
-//! true z, az --> sonar (noise, 0.44 m floor), accelerometer (noise)
+//! true z, az --> sonar (noise, 0.44 m floor), accelerometer (noise), barometer (noise, drift)
 //!            --> sensor delay (`delay` samples)
-//!            --> Kalman filter on [z, vz] driven by az, measuring the sonar --> z_est, vz_est
+//!            --> Kalman filter on [z, vz] driven by az, measuring the sonar above its floor
+//!                and the bias-corrected barometer on it --> z_est, vz_est
 //! ```
 //!
 //! One call of [`Sensing::step`] is one sample period `Ts` (the controller's, 5 ms). It samples
@@ -28,6 +29,22 @@
 //!           else x = x-, P = P-   (the reading is an outlier: not used)
 //! ```
 //!
+//! The measurement `y_j` is the sonar's while the sonar reads above its floor, with the support
+//! package's `R` and gate. A sonar reading at (or below) `sonar_min` is the clamp, not an
+//! altitude, and is not fused: the update then measures the barometer instead,
+//! `y_j = z_baro_j - b`, with `R = baro_measurement_noise` and the gate `baro_outlier_max`.
+//! `b` is the barometer's offset, estimated while the sonar is fused: after each update with
+//! a sonar reading, `b += alpha (z_baro_j - x[0] - b)`, a first-order low-pass of
+//! `z_baro - z_est` with the time constant `baro_bias_time`, discretised exactly
+//! (`alpha = 1 - exp(-Ts / baro_bias_time)`); on the floor (and after a rejected sonar reading)
+//! `b` is held. It starts at the barometer's exact initial offset, 0 (its drift at t = 0).
+//! Above the floor the filter does exactly what the support package's does, the same
+//! operations on the same numbers: the barometer only moves `b`.
+//!
+//! The barometer reads `z_baro = z + d + baro_noise n`: white noise `n` per sample and a drift
+//! `d` that is a random walk, `d_{j+1} = d_j + baro_drift sqrt(Ts) m_j` from `d_0 = 0` (so
+//! `Var d_j = baro_drift^2 j Ts`); `n_j`, `m_j` standard normal.
+//!
 //! i.e. the acceleration drives the prediction from one reading to the next (Simulink's
 //! discrete Kalman filter with input `u[n]`: `x[n+1|n] = A x[n|n] + B u[n]`), and the estimate
 //! reported is the filtered `x[n|n]`. The accelerometer is modelled as measuring the vertical
@@ -40,6 +57,10 @@
 //! with the pure-Rust `libm` (so the same seed gives the same bits on every platform, not only
 //! on this one). One draw per sample gives both noises (the cosine branch to the sonar, the sine
 //! branch to the accelerometer), so the generator's position is the number of samples taken.
+//! The barometer draws from a second generator, the same seed on ChaCha stream
+//! [`BARO_STREAM`] (1), one pair per sample (the cosine branch to its white noise, the sine
+//! branch to its drift's step): the sonar's and accelerometer's noise is the same as without a
+//! barometer, sample for sample.
 
 use crate::error::{Error, Result};
 use nalgebra::{Matrix2, Vector2};
@@ -76,6 +97,31 @@ pub struct SensorConfig {
     /// Sonar readings further than this from the predicted altitude are rejected \[m\]: 0.3 m
     /// (`Estimator.alt.deltaSonarToCurrentMax`).
     pub outlier_max: f64,
+    /// Standard deviation of the barometer's white noise per sample \[m\]: 0.23 m, a **stated
+    /// stand-in**: the Rolling Spider's own pressure sensor's figures are not in the project's
+    /// sources. An MS5611-class MEMS barometer resolves 0.027 mbar RMS at OSR 1024 (MS5611-01BA03
+    /// datasheet; AirSim's barometer model, `BarometerSimpleParams`, uses the same figure), and
+    /// at sea level 1 hPa (1 mbar) is about 8.4 m of altitude (8.3 m in the standard
+    /// atmosphere at 15 C): 0.027 x 8.4 = 0.23 m. It is applied to every 5 ms sample.
+    pub baro_noise: f64,
+    /// Intensity of the barometer's drift, a random walk \[m/sqrt(s)\]: 0.01 m/sqrt(s), **our
+    /// choice** (3 cm after 10 s, 8 cm after a minute). A random walk rather than a first-order
+    /// Gauss-Markov process: over a landing of seconds a Gauss-Markov drift with a correlation
+    /// time of minutes to hours (AirSim's is 1 h) is one.
+    pub baro_drift: f64,
+    /// Measurement noise R of the bias-corrected barometer \[m^2\]: 0.0529 m^2, the square of
+    /// `baro_noise` (0.23 m).
+    pub baro_measurement_noise: f64,
+    /// Time constant of the low-pass that estimates the barometer's offset while the sonar is
+    /// fused \[s\]: 1.5 s, **our choice**, near the 1.6 s that minimises the variance of the
+    /// estimate of a random-walk offset under white noise, `baro_drift^2 tau / 2` (lag) +
+    /// `baro_noise^2 Ts / (2 tau)` (noise), at `tau = baro_noise sqrt(Ts) / baro_drift`.
+    pub baro_bias_time: f64,
+    /// Bias-corrected barometer readings further than this from the predicted altitude are
+    /// rejected \[m\]: 1.0 m, **our choice**: about 4.3 standard deviations of `baro_noise`
+    /// (a false rejection every ~6 minutes at 200 Hz), where the sonar's 0.3 m gate would
+    /// reject one reading in five.
+    pub baro_outlier_max: f64,
     /// Noise on (true) or off: off, the readings are exact (floor and delay still apply).
     pub noise: bool,
     /// Seed of the noise: the same seed gives the same noise on every platform and thread.
@@ -117,6 +163,11 @@ impl SensorConfig {
             process_noise: 0.0005,
             measurement_noise: 0.1,
             outlier_max: 0.3,
+            baro_noise: 0.23,
+            baro_drift: 0.01,
+            baro_measurement_noise: 0.23 * 0.23,
+            baro_bias_time: 1.5,
+            baro_outlier_max: 1.0,
             noise: true,
             seed: 0,
         }
@@ -137,7 +188,25 @@ impl SensorConfig {
         }
         in_range("process_noise", self.process_noise, 0.0, 1e3, false, "(m/s)^2")?;
         in_range("measurement_noise", self.measurement_noise, 0.0, 1e3, true, "m^2")?;
-        in_range("outlier_max", self.outlier_max, 0.0, 1e3, true, "m")
+        in_range("outlier_max", self.outlier_max, 0.0, 1e3, true, "m")?;
+        in_range("baro_noise", self.baro_noise, 0.0, 100.0, false, "m")?;
+        in_range("baro_drift", self.baro_drift, 0.0, 10.0, false, "m/sqrt(s)")?;
+        in_range(
+            "baro_measurement_noise",
+            self.baro_measurement_noise,
+            0.0,
+            1e3,
+            true,
+            "m^2",
+        )?;
+        in_range("baro_bias_time", self.baro_bias_time, 0.0, 1e4, true, "s")?;
+        in_range("baro_outlier_max", self.baro_outlier_max, 0.0, 1e3, true, "m")
+    }
+
+    /// The gain of the barometer's offset low-pass per sample, `1 - exp(-Ts / baro_bias_time)`
+    /// (its exact discretisation; `libm`, so the same bits on every platform).
+    fn bias_gain(&self) -> f64 {
+        -libm::expm1(-self.sample_time / self.baro_bias_time)
     }
 }
 
@@ -148,6 +217,8 @@ pub struct Reading {
     pub z_sonar: f64,
     /// Accelerometer, vertical acceleration [m/s^2].
     pub az_imu: f64,
+    /// Barometer altitude \[m\] (the true altitude plus drift and noise).
+    pub z_baro: f64,
 }
 
 /// What the chain delivers to the controller at one sample.
@@ -161,6 +232,17 @@ pub struct SensingOutput {
     pub z_est: f64,
     /// Estimated vertical velocity [m/s].
     pub vz_est: f64,
+    /// The delayed barometer reading \[m\].
+    pub z_baro: f64,
+    /// The estimate of the barometer's offset from the altitude \[m\] (subtracted from
+    /// `z_baro` when the barometer is fused).
+    pub baro_bias: f64,
+    /// Whether this sample's sonar reading was fused (above the floor and within the gate).
+    pub sonar_used: bool,
+    /// Whether this sample's barometer reading was fused (the sonar on its floor and the
+    /// barometer within its gate). The accelerometer always drives the prediction; before
+    /// the first reading neither flag is set.
+    pub baro_used: bool,
 }
 
 /// The altitude Kalman filter on x = [z, vz] (see the module docs for its equations).
@@ -203,18 +285,19 @@ impl Kalman {
         )
     }
 
-    /// One reading: predict over `ts` with the previous acceleration, then update with the
-    /// sonar `y` unless it lies further than `outlier_max` from the prediction. Returns whether
-    /// the reading was used.
+    /// One reading: predict over `ts` \[s\] with the previous acceleration, then update with the
+    /// altitude measurement `y` \[m\] (measurement noise `rm` \[m^2\]) unless it lies further
+    /// than `outlier_max` \[m\] from the prediction; `az` [m/s^2] is the acceleration of this
+    /// reading, which drives the next prediction. Returns whether `y` was used.
     #[inline]
-    pub fn process(&mut self, r: Reading, ts: f64, q: f64, rm: f64, outlier_max: f64) -> bool {
+    pub fn process(&mut self, y: f64, az: f64, ts: f64, q: f64, rm: f64, outlier_max: f64) -> bool {
         let a = Matrix2::new(1.0, ts, 0.0, 1.0);
         let b = Vector2::new(0.5 * ts * ts, ts);
         let x = a * self.x + b * self.a_prev;
         let mut p = a * self.p * a.transpose();
         p[(1, 1)] += q;
-        self.a_prev = r.az_imu;
-        let innovation = r.z_sonar - x[0];
+        self.a_prev = az;
+        let innovation = y - x[0];
         if innovation.abs() > outlier_max {
             self.x = x;
             self.p = p;
@@ -260,6 +343,15 @@ impl Noise {
     /// The generator for `seed` after `word_pos` 32-bit words ([`Noise::word_pos`]).
     pub fn at(seed: u64, word_pos: u128) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_word_pos(word_pos);
+        Self::from_rng(rng)
+    }
+
+    /// The generator for `seed` on ChaCha stream `stream` after `word_pos` 32-bit words (stream
+    /// 0 is [`Noise::at`]'s; every stream of a seed is independent of the others).
+    pub fn on_stream(seed: u64, stream: u64, word_pos: u128) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(stream);
         rng.set_word_pos(word_pos);
         Self::from_rng(rng)
     }
@@ -325,11 +417,20 @@ impl PartialEq for Noise {
     }
 }
 
-/// The whole chain: sensors, delay line, estimator, and the noise generator.
+/// The ChaCha stream of the barometer's noise and drift (the sonar's and accelerometer's is 0).
+pub const BARO_STREAM: u64 = 1;
+
+/// The whole chain: sensors, delay line, estimator, and the noise generators.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sensing {
     config: SensorConfig,
     noise: Noise,
+    /// The barometer's generator (seed `config.seed`, stream [`BARO_STREAM`]).
+    baro_noise: Noise,
+    /// The barometer's drift at the next reading \[m\].
+    drift: f64,
+    /// The offset low-pass's gain per sample ([`SensorConfig`]'s `bias_gain`).
+    bias_gain: f64,
     /// The `delay - 1` readings taken but not yet delivered, oldest first.
     line: VecDeque<Reading>,
     kalman: Kalman,
@@ -341,11 +442,16 @@ pub struct Sensing {
 pub struct SensingState {
     /// The noise generator's position [32-bit words].
     pub noise_word_pos: u128,
+    /// The barometer's noise generator's position (stream [`BARO_STREAM`]) [32-bit words].
+    pub baro_word_pos: u128,
+    /// The barometer's drift at the next reading \[m\].
+    pub drift: f64,
     /// Readings in the delay line, oldest first (`delay - 1` of them).
     pub line: Vec<Reading>,
     /// The filter.
     pub kalman: Kalman,
-    /// The last output.
+    /// The last output (its `baro_bias` is the barometer's offset estimate the next update
+    /// starts from).
     pub out: SensingOutput,
 }
 
@@ -353,7 +459,8 @@ impl Sensing {
     /// The chain for a vehicle at altitude `z0` \[m\] with velocity `vz0` [m/s] and acceleration
     /// `az0` [m/s^2]: the samples before the first one are taken as that state held (exact for
     /// a vehicle at rest, as the tuning scenario starts), so the estimate starts there with
-    /// P = 0 and the delay line holds exact readings of it.
+    /// P = 0 and the delay line holds exact readings of it (the barometer's with drift 0, so its
+    /// offset estimate starts at the exact 0).
     pub fn new(config: SensorConfig, z0: f64, vz0: f64, az0: f64) -> Result<Self> {
         config.validate()?;
         for (name, x) in [("z0", z0), ("vz0", vz0), ("az0", az0)] {
@@ -364,6 +471,7 @@ impl Sensing {
         let first = Reading {
             z_sonar: z0.max(config.sonar_min),
             az_imu: az0,
+            z_baro: z0,
         };
         let kalman = Kalman::at_rest(z0, vz0, az0);
         let mut line = VecDeque::with_capacity(config.delay);
@@ -371,6 +479,9 @@ impl Sensing {
         Ok(Sensing {
             config,
             noise: Noise::new(config.seed),
+            baro_noise: Noise::on_stream(config.seed, BARO_STREAM, 0),
+            drift: 0.0,
+            bias_gain: config.bias_gain(),
             line,
             kalman,
             out: SensingOutput {
@@ -378,6 +489,10 @@ impl Sensing {
                 az_imu: first.az_imu,
                 z_est: z0,
                 vz_est: vz0,
+                z_baro: first.z_baro,
+                baro_bias: 0.0,
+                sonar_used: false,
+                baro_used: false,
             },
         })
     }
@@ -394,14 +509,19 @@ impl Sensing {
     }
 
     /// The raw sensors sampling the true altitude `z` \[m\] and acceleration `az` [m/s^2]:
-    /// noise added, then the sonar floored at `sonar_min`.
+    /// noise added, then the sonar floored at `sonar_min`; the barometer reads with the current
+    /// drift, which then takes its random-walk step.
     #[inline]
     pub fn read(&mut self, z: f64, az: f64) -> Reading {
         let c = &self.config;
         let (nz, na) = if c.noise { self.noise.pair() } else { (0.0, 0.0) };
+        let (nb, nd) = if c.noise { self.baro_noise.pair() } else { (0.0, 0.0) };
+        let z_baro = z + self.drift + c.baro_noise * nb;
+        self.drift += c.baro_drift * libm::sqrt(c.sample_time) * nd;
         Reading {
             z_sonar: (z + c.sonar_noise * nz).max(c.sonar_min),
             az_imu: az + c.accel_noise * na,
+            z_baro,
         }
     }
 
@@ -425,13 +545,33 @@ impl Sensing {
             self.line.pop_front().unwrap_or(fresh)
         };
         let c = &self.config;
-        self.kalman
-            .process(r, c.sample_time, c.process_noise, c.measurement_noise, c.outlier_max);
+        let (ts, q) = (c.sample_time, c.process_noise);
+        let mut bias = self.out.baro_bias;
+        let (sonar_used, baro_used) = if r.z_sonar > c.sonar_min {
+            let used = self
+                .kalman
+                .process(r.z_sonar, r.az_imu, ts, q, c.measurement_noise, c.outlier_max);
+            if used {
+                bias += self.bias_gain * (r.z_baro - self.kalman.x[0] - bias);
+            }
+            (used, false)
+        } else {
+            // The sonar reads its floor: not an altitude.
+            let y = r.z_baro - bias;
+            let used = self
+                .kalman
+                .process(y, r.az_imu, ts, q, c.baro_measurement_noise, c.baro_outlier_max);
+            (false, used)
+        };
         self.out = SensingOutput {
             z_sonar: r.z_sonar,
             az_imu: r.az_imu,
             z_est: self.kalman.x[0],
             vz_est: self.kalman.x[1],
+            z_baro: r.z_baro,
+            baro_bias: bias,
+            sonar_used,
+            baro_used,
         };
         Ok(self.out)
     }
@@ -440,6 +580,8 @@ impl Sensing {
     pub fn state(&self) -> SensingState {
         SensingState {
             noise_word_pos: self.noise.word_pos(),
+            baro_word_pos: self.baro_noise.word_pos(),
+            drift: self.drift,
             line: self.line.iter().copied().collect(),
             kalman: self.kalman,
             out: self.out,
@@ -447,7 +589,8 @@ impl Sensing {
     }
 
     /// The chain of `config` in `state` (from [`Sensing::state`]); refuses a state that does not
-    /// fit the configuration (delay line length, non-finite numbers).
+    /// fit the configuration (delay line length, non-finite numbers, the barometer's drift and
+    /// offset estimate included).
     pub fn from_state(config: SensorConfig, state: SensingState) -> Result<Self> {
         config.validate()?;
         if state.line.len() != config.delay - 1 {
@@ -462,10 +605,11 @@ impl Sensing {
         let numbers = state
             .line
             .iter()
-            .flat_map(|r| [r.z_sonar, r.az_imu])
+            .flat_map(|r| [r.z_sonar, r.az_imu, r.z_baro])
             .chain(k.x.iter().copied())
             .chain(k.p.iter().copied())
-            .chain([k.a_prev, o.z_sonar, o.az_imu, o.z_est, o.vz_est]);
+            .chain([k.a_prev, o.z_sonar, o.az_imu, o.z_est, o.vz_est])
+            .chain([o.z_baro, o.baro_bias, state.drift]);
         for x in numbers {
             if !x.is_finite() {
                 return Err(Error::range("sensing state", x, "every number must be finite"));
@@ -476,6 +620,9 @@ impl Sensing {
         Ok(Sensing {
             config,
             noise: Noise::at(config.seed, state.noise_word_pos),
+            baro_noise: Noise::on_stream(config.seed, BARO_STREAM, state.baro_word_pos),
+            drift: state.drift,
+            bias_gain: config.bias_gain(),
             line,
             kalman: state.kalman,
             out: state.out,

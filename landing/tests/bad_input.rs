@@ -96,6 +96,7 @@ proptest! {
                 let out = s.output();
                 prop_assert_eq!((out.z_est, out.vz_est, out.az_imu), (z0, vz0, az0));
                 prop_assert_eq!(out.z_sonar, z0.max(c.sonar_min));
+                prop_assert_eq!((out.z_baro, out.baro_bias, out.sonar_used, out.baro_used), (z0, 0.0, false, false));
                 let state = s.state();
                 prop_assert_eq!(state.line.len(), c.delay - 1);
                 prop_assert_eq!(&Sensing::from_state(c, state).expect("its own state"), &s);
@@ -114,22 +115,34 @@ proptest! {
     }
 
     #[test]
-    fn sensing_from_state_never_panics_and_names_what_it_refuses(c in config(), line in proptest::collection::vec((maybe(1.0), maybe(0.0)), 0..4), x in [maybe(1.0), maybe(0.0)], p in [maybe(1e-3), maybe(0.0), maybe(0.0), maybe(1e-3)], a_prev in maybe(0.0), out in [maybe(1.0), maybe(0.0), maybe(1.0), maybe(0.0)], word_pos in prop_oneof![Just(0u128), 0..1_000_000u128, any::<u128>()]) {
-        let numbers: Vec<f64> = line.iter().flat_map(|&(z, a)| [z, a]).chain(x).chain(p).chain([a_prev]).chain(out).collect();
+    fn sensing_from_state_never_panics_and_names_what_it_refuses(c in config(), line in proptest::collection::vec((maybe(1.0), maybe(0.0), maybe(1.0)), 0..4), x in [maybe(1.0), maybe(0.0)], p in [maybe(1e-3), maybe(0.0), maybe(0.0), maybe(1e-3)], a_prev in maybe(0.0), out in [maybe(1.0), maybe(0.0), maybe(1.0), maybe(0.0), maybe(1.0), maybe(0.0)], used in any::<(bool, bool)>(), drift in maybe(0.0), word_pos in prop_oneof![Just(0u128), 0..1_000_000u128, any::<u128>()], baro_word_pos in prop_oneof![Just(0u128), 0..1_000_000u128, any::<u128>()]) {
+        let numbers: Vec<f64> = line.iter().flat_map(|&(z, a, b)| [z, a, b]).chain(x).chain(p).chain([a_prev]).chain(out).chain([drift]).collect();
         let expected = config_error(&c)
             .or_else(|| (Some(line.len()) != c.delay.checked_sub(1)).then_some("delay line"))
             .or_else(|| numbers.iter().any(|n| !n.is_finite()).then_some("sensing state"));
         let state = SensingState {
             noise_word_pos: word_pos,
-            line: line.iter().map(|&(z_sonar, az_imu)| Reading { z_sonar, az_imu }).collect(),
+            baro_word_pos,
+            drift,
+            line: line.iter().map(|&(z_sonar, az_imu, z_baro)| Reading { z_sonar, az_imu, z_baro }).collect(),
             kalman: Kalman::from_parts(x, p, a_prev),
-            out: SensingOutput { z_sonar: out[0], az_imu: out[1], z_est: out[2], vz_est: out[3] },
+            out: SensingOutput {
+                z_sonar: out[0],
+                az_imu: out[1],
+                z_est: out[2],
+                vz_est: out[3],
+                z_baro: out[4],
+                baro_bias: out[5],
+                sonar_used: used.0,
+                baro_used: used.1,
+            },
         };
         match (Sensing::from_state(c, state.clone()), expected) {
             (Ok(mut s), None) => {
                 let back = s.state();
                 prop_assert_eq!(back.noise_word_pos, word_pos & ((1 << 68) - 1), "ChaCha's positions count modulo 2^68 words");
-                prop_assert_eq!(SensingState { noise_word_pos: word_pos, ..back }, state);
+                prop_assert_eq!(back.baro_word_pos, baro_word_pos & ((1 << 68) - 1));
+                prop_assert_eq!(SensingState { noise_word_pos: word_pos, baro_word_pos, ..back }, state);
                 let _ = s.step(1.0, 0.0);
             }
             (Err(e), Some(name)) => prop_assert!(names(&e, name), "expected {name}: {e}"),
@@ -203,6 +216,13 @@ fn config() -> impl Strategy<Value = SensorConfig> {
         ),
         prop_oneof![Just(1usize), 0usize..5, Just(MAX_DELAY), Just(MAX_DELAY + 1)],
         (maybe(d.process_noise), maybe(d.measurement_noise), maybe(d.outlier_max)),
+        (
+            maybe(d.baro_noise),
+            maybe(d.baro_drift),
+            maybe(d.baro_measurement_noise),
+            maybe(d.baro_bias_time),
+            maybe(d.baro_outlier_max),
+        ),
         any::<bool>(),
         any::<u64>(),
     )
@@ -211,6 +231,7 @@ fn config() -> impl Strategy<Value = SensorConfig> {
                 (sample_time, sonar_noise, sonar_min, accel_noise),
                 delay,
                 (process_noise, measurement_noise, outlier_max),
+                (baro_noise, baro_drift, baro_measurement_noise, baro_bias_time, baro_outlier_max),
                 noise,
                 seed,
             )| SensorConfig {
@@ -222,6 +243,11 @@ fn config() -> impl Strategy<Value = SensorConfig> {
                 process_noise,
                 measurement_noise,
                 outlier_max,
+                baro_noise,
+                baro_drift,
+                baro_measurement_noise,
+                baro_bias_time,
+                baro_outlier_max,
                 noise,
                 seed,
             },
@@ -242,6 +268,14 @@ fn config_error(c: &SensorConfig) -> Option<&'static str> {
         ("process_noise", within(c.process_noise, 0.0, 1e3, false)),
         ("measurement_noise", within(c.measurement_noise, 0.0, 1e3, true)),
         ("outlier_max", within(c.outlier_max, 0.0, 1e3, true)),
+        ("baro_noise", within(c.baro_noise, 0.0, 100.0, false)),
+        ("baro_drift", within(c.baro_drift, 0.0, 10.0, false)),
+        (
+            "baro_measurement_noise",
+            within(c.baro_measurement_noise, 0.0, 1e3, true),
+        ),
+        ("baro_bias_time", within(c.baro_bias_time, 0.0, 1e4, true)),
+        ("baro_outlier_max", within(c.baro_outlier_max, 0.0, 1e3, true)),
     ]
     .into_iter()
     .find(|&(_, ok)| !ok)

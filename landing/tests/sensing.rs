@@ -68,7 +68,7 @@ fn kalman_matches_a_scalar_transcription() {
         let spike = if j % 997 == 500 { 1.0 } else { 0.0 };
         let y = 2.0 - 0.1 * t + 0.05 * n1 + spike;
         let a = 0.3 * (3.0 * t).sin() + 0.3 * n2;
-        used += usize::from(kf.process(Reading { z_sonar: y, az_imu: a }, TS, 0.0005, 0.1, 0.3));
+        used += usize::from(kf.process(y, a, TS, 0.0005, 0.1, 0.3));
         s.process(y, a, 0.0005, 0.1, 0.3);
         let scale = 1.0 + s.z.abs() + s.v.abs();
         assert!((kf.x[0] - s.z).abs() < 1e-12 * scale, "z at {j}");
@@ -97,30 +97,12 @@ fn kalman_gain_converges_to_the_riccati_solution() {
     let (k1, k2) = (m11 / (m11 + r), m12 / (m11 + r));
     let mut kf = Kalman::at_rest(1.0, 0.0, 0.0);
     for _ in 0..400_000 {
-        kf.process(
-            Reading {
-                z_sonar: 1.0,
-                az_imu: 0.0,
-            },
-            TS,
-            q,
-            r,
-            0.3,
-        );
+        kf.process(1.0, 0.0, TS, q, r, 0.3);
     }
     // The gain of the next update, seen in how the estimate moves for a small innovation.
     let delta = 0.01;
     let mut probe = kf;
-    probe.process(
-        Reading {
-            z_sonar: 1.0 + delta,
-            az_imu: 0.0,
-        },
-        TS,
-        q,
-        r,
-        0.3,
-    );
+    probe.process(1.0 + delta, 0.0, TS, q, r, 0.3);
     let got = ((probe.x[0] - kf.x[0]) / delta, (probe.x[1] - kf.x[1]) / delta);
     assert!((got.0 - k1).abs() < 1e-9, "K1 {got:?} vs {k1}");
     assert!((got.1 - k2).abs() < 1e-9, "K2 {got:?} vs {k2}");
@@ -433,16 +415,7 @@ fn a_reading_exactly_at_the_gate_is_used_and_one_beyond_it_is_not() {
     // prediction is exactly 1 m, and 1.25 m is exactly 0.25 m from it.
     let at = |y: f64| {
         let mut k = Kalman::from_parts([1.0, 0.0], [0.01, 0.0, 0.0, 0.01], 0.0);
-        let used = k.process(
-            Reading {
-                z_sonar: y,
-                az_imu: 0.0,
-            },
-            TS,
-            0.0005,
-            0.1,
-            0.25,
-        );
+        let used = k.process(y, 0.0, TS, 0.0005, 0.1, 0.25);
         (used, k.x[0])
     };
     let (used, z) = at(1.25);
@@ -475,7 +448,8 @@ fn a_reading_is_the_truth_plus_the_scaled_pair_then_floored() {
         exact.read(1.5, -0.25),
         Reading {
             z_sonar: 1.5,
-            az_imu: -0.25
+            az_imu: -0.25,
+            z_baro: 1.5,
         }
     );
     assert_eq!(exact.read(0.2, 0.0).z_sonar, 0.44);

@@ -1178,6 +1178,11 @@ impl FmuBackend {
             az_imu: x[1],
             z_est: x[2],
             vz_est: x[3],
+            // Not read from the FMU (the loop and its traces use only the four above).
+            z_baro: f64::NAN,
+            baro_bias: f64::NAN,
+            sonar_used: false,
+            baro_used: false,
         })
     }
 
