@@ -14,6 +14,7 @@ from conftest import DT, SENSING_OUTPUTS, VERSIONS, run_cli, run_sensing, sensin
 
 TS = DT
 Q, R, GATE = 0.0005, 0.1, 0.3  # the support package's Estimator.alt.kf and outlier threshold
+R_BARO, GATE_BARO, TAU_BARO = 0.23**2, 1.0, 1.5  # the barometer's R, gate and offset time constant
 A = np.array([[1.0, TS], [0.0, 1.0]])
 B = np.array([0.5 * TS * TS, TS])
 G = np.array([0.0, 1.0])
@@ -23,20 +24,28 @@ H = np.array([1.0, 0.0])
 def numpy_kalman(z0, vz0, az0, readings):
     """The filter as estimatorVars.m states it, in matrix form: predict with the previous
     acceleration (x = A x + B a, P = A P A' + G Q G'), update with the sonar unless it is further
-    than GATE from the prediction (K = P H' / (H P H' + R)). Returns the estimates after each
-    reading."""
-    x, P, a_prev = np.array([z0, vz0]), np.zeros((2, 2)), az0
+    than GATE from the prediction (K = P H' / (H P H' + R)). A sonar reading on its 0.44 m floor
+    is not an altitude: the update then measures the barometer minus its offset estimate b
+    (R_BARO, GATE_BARO), and b follows z_baro - z_est through a first-order low-pass of time
+    constant TAU_BARO after every update with the sonar. `readings` are (sonar, accelerometer,
+    barometer); returns the estimates after each reading."""
+    x, P, a_prev, b = np.array([z0, vz0]), np.zeros((2, 2)), az0, 0.0
+    alpha = 1.0 - math.exp(-TS / TAU_BARO)
     out = []
-    for y, a in readings:
+    for y_sonar, a, z_baro in readings:
         x = A @ x + B * a_prev
         P = A @ P @ A.T + np.outer(G, G) * Q
         a_prev = a
+        on_sonar = y_sonar > 0.44
+        y, r, gate = (y_sonar, R, GATE) if on_sonar else (z_baro - b, R_BARO, GATE_BARO)
         innovation = y - H @ x
-        if abs(innovation) <= GATE:
-            S = H @ P @ H + R
+        if abs(innovation) <= gate:
+            S = H @ P @ H + r
             K = P @ H / S
             x = x + K * innovation
             P = (np.eye(2) - np.outer(K, H)) @ P
+            if on_sonar:
+                b += alpha * (z_baro - x[0] - b)
         out.append((x[0], x[1]))
     return out
 
@@ -51,15 +60,19 @@ def test_kalman_filter_matches_a_numpy_transcription(version, noise, new_sim):
     inputs = sensing_inputs(600)
     z0, vz0, az0 = inputs[0]
     sim = new_sim("AltitudeSensing", version).init(z=z0, vz=vz0, az=az0, noise=noise, seed=3)
-    rec = drive(sim, inputs)
-    readings = list(zip(rec["z_sonar"], rec["az_imu"]))
+    rec = run_sensing(sim, inputs, outputs=SENSING_OUTPUTS + ("z_baro", "sonar_used", "baro_used"))
+    readings = list(zip(rec["z_sonar"], rec["az_imu"], rec["z_baro"]))
     want = numpy_kalman(z0, vz0, az0, readings)
     worst = max(max(abs(a - c), abs(b - d)) for (a, b), c, d in zip(want, rec["z_est"], rec["vz_est"]))
     assert worst < 1e-12, f"largest difference from numpy: {worst}"
-    # The descent goes through the floor: the estimate keeps following the accelerometer down
-    # while the sonar reads 0.44 m, until the gate rejects it.
+    # The descent goes through the floor to rest at 0.3 m: on the floor the barometer is fused
+    # instead of the sonar, and the estimate comes down to the truth, not to 0.44 m.
     assert min(rec["z_sonar"]) >= 0.44
-    assert min(rec["z_est"]) < 0.44
+    assert all(y > 0.44 for used, y in zip(rec["sonar_used"], rec["z_sonar"]) if used)
+    assert all(y == 0.44 for used, y in zip(rec["baro_used"], rec["z_sonar"]) if used)
+    assert sum(map(bool, rec["baro_used"])) > 100
+    # (noise off: the piecewise-constant acceleration of the prediction misses the cosine by 5e-4 m)
+    assert abs(rec["z_est"][-1] - 0.3) < (2e-3 if not noise else 0.15), rec["z_est"][-1]
 
 
 @pytest.mark.parametrize("version", VERSIONS)

@@ -1,6 +1,7 @@
 //! AltitudeSensing: the Rolling Spider's altitude sensing chain of [`landing::sensing`] (sonar
-//! with its 0.44 m floor, z accelerometer, sensor delay, the support package's Kalman filter on
-//! [z, vz]) behind the FMI layer.
+//! with its 0.44 m floor, z accelerometer, barometer, sensor delay, the support package's Kalman
+//! filter on [z, vz], which fuses the bias-corrected barometer while the sonar reads its floor)
+//! behind the FMI layer.
 //!
 //! Inputs are the plant's true `z`, `vz`, `az`. One doStep is one sample: it reads the inputs
 //! held over the step (their values at its start) and its outputs at the end are what the
@@ -31,6 +32,14 @@ pub mod vr {
     pub const Z_EST: u32 = 6;
     /// Estimated vertical velocity [m/s].
     pub const VZ_EST: u32 = 7;
+    /// Delayed barometer reading \[m\].
+    pub const Z_BARO: u32 = 8;
+    /// Estimate of the barometer's offset \[m\].
+    pub const BARO_BIAS: u32 = 9;
+    /// Whether the sample's sonar reading was fused (Boolean).
+    pub const SONAR_USED: u32 = 10;
+    /// Whether the sample's barometer reading was fused (Boolean).
+    pub const BARO_USED: u32 = 11;
     /// Sample time \[s\].
     pub const SAMPLE_TIME: u32 = 20;
     /// Sonar noise standard deviation \[m\].
@@ -51,9 +60,19 @@ pub mod vr {
     pub const SEED: u32 = 28;
     /// Noise on/off.
     pub const NOISE: u32 = 29;
+    /// Barometer white noise standard deviation per sample \[m\].
+    pub const BARO_NOISE: u32 = 30;
+    /// Barometer drift (random walk) intensity \[m/sqrt(s)\].
+    pub const BARO_DRIFT: u32 = 31;
+    /// Kalman measurement noise R of the barometer \[m^2\].
+    pub const BARO_KF_R: u32 = 32;
+    /// Time constant of the barometer offset estimate \[s\].
+    pub const BARO_BIAS_TIME: u32 = 33;
+    /// Outlier gate of the barometer \[m\].
+    pub const BARO_OUTLIER_MAX: u32 = 34;
 }
 
-const TABLE: [Variable; 18] = [
+const TABLE: [Variable; 27] = [
     Variable::time(0),
     Variable::input("z", vr::Z, "m", "True altitude (from QuadrotorPlant)"),
     Variable::input(
@@ -72,6 +91,22 @@ const TABLE: [Variable; 18] = [
     Variable::discrete_output("az_imu", vr::AZ_IMU, "m/s2", "Accelerometer reading, delay samples old"),
     Variable::discrete_output("z_est", vr::Z_EST, "m", "Kalman estimate of the altitude"),
     Variable::discrete_output("vz_est", vr::VZ_EST, "m/s", "Kalman estimate of the vertical velocity"),
+    Variable::discrete_output(
+        "z_baro",
+        vr::Z_BARO,
+        "m",
+        "Barometer reading, delay samples old (noise and drift)",
+    ),
+    Variable::discrete_output(
+        "baro_bias",
+        vr::BARO_BIAS,
+        "m",
+        "Estimate of the barometer's offset (learnt while the sonar is fused, subtracted when the barometer is)",
+    ),
+    Variable::new("sonar_used", vr::SONAR_USED, VarType::Boolean, C::Output, V::Discrete)
+        .description("The sample's sonar reading was fused (above its floor and within the gate)"),
+    Variable::new("baro_used", vr::BARO_USED, VarType::Boolean, C::Output, V::Discrete)
+        .description("The sample's barometer reading was fused (the sonar on its floor, the barometer within its gate)"),
     Variable::parameter(
         "sample_time",
         vr::SAMPLE_TIME,
@@ -138,6 +173,46 @@ const TABLE: [Variable; 18] = [
         .description("Seed of the noise (ChaCha8): the same seed gives the same noise everywhere"),
     Variable::new("noise", vr::NOISE, VarType::Boolean, C::Parameter, V::Fixed)
         .description("Noise on (true) or exact readings (false)"),
+    Variable::parameter(
+        "baro_noise",
+        vr::BARO_NOISE,
+        "m",
+        0.0,
+        100.0,
+        "Standard deviation of the barometer's white noise per sample (stand-in 0.23 m: MS5611 0.027 mbar at about 8.4 m/hPa)",
+    ),
+    Variable::parameter(
+        "baro_drift",
+        vr::BARO_DRIFT,
+        "m/s(1/2)",
+        0.0,
+        10.0,
+        "Intensity of the barometer's random-walk drift in m/sqrt(s) (our choice, 0.01)",
+    ),
+    Variable::parameter(
+        "baro_kf_r",
+        vr::BARO_KF_R,
+        "m2",
+        1e-12,
+        1e3,
+        "Kalman measurement noise of the bias-corrected barometer (baro_noise squared, 0.0529)",
+    ),
+    Variable::parameter(
+        "baro_bias_time",
+        vr::BARO_BIAS_TIME,
+        "s",
+        1e-9,
+        1e4,
+        "Time constant of the low-pass estimating the barometer's offset while the sonar is fused (our choice, 1.5 s)",
+    ),
+    Variable::parameter(
+        "baro_outlier_max",
+        vr::BARO_OUTLIER_MAX,
+        "m",
+        1e-9,
+        1e3,
+        "Barometer readings further than this from the prediction are rejected (our choice, 1 m)",
+    ),
 ];
 
 /// The FMU's model: the parameters, the inputs, and the chain once initialised.
@@ -186,6 +261,10 @@ impl Model for AltitudeSensing {
             vr::AZ_IMU => out.az_imu,
             vr::Z_EST => out.z_est,
             vr::VZ_EST => out.vz_est,
+            vr::Z_BARO => out.z_baro,
+            vr::BARO_BIAS => out.baro_bias,
+            vr::SONAR_USED => return Value::Boolean(out.sonar_used),
+            vr::BARO_USED => return Value::Boolean(out.baro_used),
             vr::SAMPLE_TIME => c.sample_time,
             vr::SONAR_NOISE => c.sonar_noise,
             vr::SONAR_MIN => c.sonar_min,
@@ -197,6 +276,11 @@ impl Model for AltitudeSensing {
             vr::OUTLIER_MAX => c.outlier_max,
             vr::SEED => return Value::Int32(i32::try_from(c.seed).unwrap_or(i32::MAX)),
             vr::NOISE => return Value::Boolean(c.noise),
+            vr::BARO_NOISE => c.baro_noise,
+            vr::BARO_DRIFT => c.baro_drift,
+            vr::BARO_KF_R => c.baro_measurement_noise,
+            vr::BARO_BIAS_TIME => c.baro_bias_time,
+            vr::BARO_OUTLIER_MAX => c.baro_outlier_max,
             _ => f64::NAN,
         };
         Value::Float64(x)
@@ -219,6 +303,11 @@ impl Model for AltitudeSensing {
             (vr::OUTLIER_MAX, Value::Float64(x)) => c.outlier_max = x,
             (vr::SEED, Value::Int32(n)) => c.seed = u64::try_from(n).unwrap_or(0),
             (vr::NOISE, Value::Boolean(b)) => c.noise = b,
+            (vr::BARO_NOISE, Value::Float64(x)) => c.baro_noise = x,
+            (vr::BARO_DRIFT, Value::Float64(x)) => c.baro_drift = x,
+            (vr::BARO_KF_R, Value::Float64(x)) => c.baro_measurement_noise = x,
+            (vr::BARO_BIAS_TIME, Value::Float64(x)) => c.baro_bias_time = x,
+            (vr::BARO_OUTLIER_MAX, Value::Float64(x)) => c.baro_outlier_max = x,
             _ => {}
         }
     }
@@ -251,32 +340,49 @@ impl Model for AltitudeSensing {
         for x in [c.process_noise, c.measurement_noise, c.outlier_max] {
             w.f64(x);
         }
+        for x in [
+            c.baro_noise,
+            c.baro_drift,
+            c.baro_measurement_noise,
+            c.baro_bias_time,
+            c.baro_outlier_max,
+        ] {
+            w.f64(x);
+        }
         w.bool(c.noise);
         w.u64(c.seed);
         for x in self.input {
             w.f64(x);
         }
         let s = self.chain.state();
-        w.u64(s.noise_word_pos as u64);
-        w.u64((s.noise_word_pos >> 64) as u64);
+        for pos in [s.noise_word_pos, s.baro_word_pos] {
+            w.u64(pos as u64);
+            w.u64((pos >> 64) as u64);
+        }
+        w.f64(s.drift);
         for r in &s.line {
             w.f64(r.z_sonar);
             w.f64(r.az_imu);
+            w.f64(r.z_baro);
         }
         let (x, p, a_prev) = s.kalman.parts();
         for v in x.into_iter().chain(p).chain([a_prev]) {
             w.f64(v);
         }
         let o = &s.out;
-        for x in [o.z_sonar, o.az_imu, o.z_est, o.vz_est] {
+        for x in [o.z_sonar, o.az_imu, o.z_est, o.vz_est, o.z_baro, o.baro_bias] {
             w.f64(x);
         }
+        w.bool(o.sonar_used);
+        w.bool(o.baro_used);
     }
 
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
         let [sample_time, sonar_noise, sonar_min, accel_noise] = [(); 4].map(|()| r.f64());
         let delay = r.u64()?;
         let [process_noise, measurement_noise, outlier_max] = [(); 3].map(|()| r.f64());
+        let [baro_noise, baro_drift, baro_measurement_noise, baro_bias_time, baro_outlier_max] =
+            [(); 5].map(|()| r.f64());
         let config = SensorConfig {
             sample_time: sample_time?,
             sonar_noise: sonar_noise?,
@@ -287,6 +393,11 @@ impl Model for AltitudeSensing {
             process_noise: process_noise?,
             measurement_noise: measurement_noise?,
             outlier_max: outlier_max?,
+            baro_noise: baro_noise?,
+            baro_drift: baro_drift?,
+            baro_measurement_noise: baro_measurement_noise?,
+            baro_bias_time: baro_bias_time?,
+            baro_outlier_max: baro_outlier_max?,
             noise: r.bool()?,
             seed: r.u64()?,
         };
@@ -296,20 +407,23 @@ impl Model for AltitudeSensing {
         config.validate().map_err(|e| StateError(e.to_string()))?;
         let [z, vz, az] = [(); 3].map(|()| r.f64());
         let input = [z?, vz?, az?];
-        let lo = u128::from(r.u64()?);
-        let hi = u128::from(r.u64()?);
+        let [lo, hi, baro_lo, baro_hi] = [(); 4].map(|()| r.u64().map(u128::from));
+        let drift = r.f64()?;
         let mut line = Vec::with_capacity(config.delay - 1);
         for _ in 1..config.delay {
             line.push(Reading {
                 z_sonar: r.f64()?,
                 az_imu: r.f64()?,
+                z_baro: r.f64()?,
             });
         }
         let [x0, x1, p00, p01, p10, p11, a_prev] = [(); 7].map(|()| r.f64());
         let kalman = Kalman::from_parts([x0?, x1?], [p00?, p01?, p10?, p11?], a_prev?);
-        let [zs, ai, ze, ve] = [(); 4].map(|()| r.f64());
+        let [zs, ai, ze, ve, zb, bb] = [(); 6].map(|()| r.f64());
         let state = SensingState {
-            noise_word_pos: lo | (hi << 64),
+            noise_word_pos: lo? | (hi? << 64),
+            baro_word_pos: baro_lo? | (baro_hi? << 64),
+            drift,
             line,
             kalman,
             out: SensingOutput {
@@ -317,6 +431,10 @@ impl Model for AltitudeSensing {
                 az_imu: ai?,
                 z_est: ze?,
                 vz_est: ve?,
+                z_baro: zb?,
+                baro_bias: bb?,
+                sonar_used: r.bool()?,
+                baro_used: r.bool()?,
             },
         };
         let chain = Sensing::from_state(config, state).map_err(|e| StateError(e.to_string()))?;
