@@ -452,7 +452,7 @@ impl LandingReference {
             inputs: default_inputs(),
             profile,
             guidance: None,
-            final_descent: FinalDescent::new(0.0).expect("0 is a valid land speed"),
+            final_descent: FinalDescent::new(0.0, 0.0).expect("0 is a valid land speed"),
             t,
             now,
             messages: Vec::new(),
@@ -461,11 +461,14 @@ impl LandingReference {
 
     fn move_to(&mut self, t: f64) {
         self.t = t;
-        let s = match &self.guidance {
-            Some(g) => g.output().sample,
-            None => self.profile.sample(t),
+        let (s, anchor, hover) = match &self.guidance {
+            Some(g) => {
+                let o = g.output();
+                (o.sample, Some(self.inputs.z_est), o.hover_thrust)
+            }
+            None => (self.profile.sample(t), None, self.params.vehicle.hover_thrust()),
         };
-        self.now = self.final_descent.apply(t, s);
+        self.now = self.final_descent.apply(t, s, anchor, hover);
     }
 
     /// The sample time the guidance assumes: the default experiment's step (the loop's period).
@@ -573,7 +576,8 @@ impl Model for LandingReference {
             Some(c) => Some(Guidance::new(c).map_err(|e| format!("guidance: {e}"))?),
             None => None,
         };
-        self.final_descent = FinalDescent::new(self.params.land_speed).map_err(|e| e.to_string())?;
+        self.final_descent =
+            FinalDescent::new(self.params.land_speed, self.params.h_end).map_err(|e| e.to_string())?;
         self.move_to(start_time);
         Ok(())
     }
@@ -661,7 +665,7 @@ impl Model for LandingReference {
         let profile = params.build().map_err(StateError)?;
         let mut model = LandingReference::new(params, profile, t?);
         model.inputs = inputs;
-        model.final_descent = FinalDescent::resumed(model.params.land_speed, descending.then_some(since))
+        model.final_descent = FinalDescent::resumed(model.params.land_speed, model.params.h_end, descending.then_some(since))
             .map_err(|e| StateError(e.to_string()))?;
         model.guidance = match (model.params.guidance(Self::SAMPLE_TIME).map_err(StateError)?, n) {
             (None, 0) => None,

@@ -207,6 +207,8 @@ pub struct NativeBackend {
     /// The guidance of a replanning run (None: the open-loop profile).
     guidance: Option<Guidance>,
     final_descent: Option<FinalDescent>,
+    /// The reference vehicle's hover thrust \[N\] (the open-loop final descent's feedforward).
+    hover: f64,
     plant: Option<landing::Plant>,
     sensing: Option<Sensing>,
     controller: Option<Controller>,
@@ -225,6 +227,7 @@ impl NativeBackend {
             profile: Some((ProfileKey::of(scenario), profile)),
             guidance: None,
             final_descent: None,
+            hover: 0.0,
             plant: None,
             sensing: None,
             controller: None,
@@ -263,7 +266,7 @@ impl Backend for NativeBackend {
         };
         self.controller = Some(scenario.controller(gains, out.az)?);
         self.t = 0.0;
-        let mut final_descent = FinalDescent::new(scenario.reference_land_speed())?;
+        let mut final_descent = FinalDescent::new(scenario.reference_land_speed(), scenario.profile_end())?;
         let (sample, duration) = match &self.guidance {
             Some(g) => (g.output().sample, g.planned_duration()),
             None => {
@@ -271,7 +274,8 @@ impl Backend for NativeBackend {
                 (profile.sample(0.0), profile.duration())
             }
         };
-        let reference = Reference::from(final_descent.apply(0.0, sample));
+        self.hover = scenario.reference_parameters().hover_thrust();
+        let reference = Reference::from(final_descent.apply(0.0, sample, None, self.hover));
         self.final_descent = Some(final_descent);
         Ok(Started {
             reference,
@@ -284,12 +288,18 @@ impl Backend for NativeBackend {
 
     fn step_reference(&mut self, t: f64, h: f64, input: &GuidanceInputs) -> Result<Reference> {
         self.t = t + h;
-        let sample = match self.guidance.as_mut() {
-            Some(g) => g.step(t, h, input)?.sample,
-            None => self.profile()?.sample(t + h),
+        let (sample, anchor, hover) = match self.guidance.as_mut() {
+            Some(g) => {
+                let o = g.step(t, h, input)?;
+                (o.sample, Some(input.z_est), o.hover_thrust)
+            }
+            None => {
+                let p = self.profile()?;
+                (p.sample(t + h), None, self.hover)
+            }
         };
         let f = self.final_descent.as_mut().ok_or_else(|| not_started(t))?;
-        Ok(f.apply(t + h, sample).into())
+        Ok(f.apply(t + h, sample, anchor, hover).into())
     }
 
     fn step_plant(&mut self, t: f64, h: f64, thrust_cmd: f64) -> Result<Kinematics> {

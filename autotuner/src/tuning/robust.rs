@@ -89,7 +89,36 @@ pub struct TouchdownScore {
     pub worst_touchdown_error_m: Option<f64>,
 }
 
+/// The header of [`TouchdownScore::columns`].
+pub const TOUCHDOWN_HEADER: &str =
+    "td worst/mean [m/s]  false  not cut  lift-offs  cut after td [s]  E to cut [J]  est. error mean/worst [cm]";
+
 impl TouchdownScore {
+    /// The score as the columns of [`TOUCHDOWN_HEADER`].
+    pub fn columns(&self) -> String {
+        let opt = |x: Option<f64>, scale: f64, digits: usize| {
+            x.map_or_else(|| "-".to_string(), |v| format!("{:.digits$}", v * scale))
+        };
+        format!(
+            "{:>19}  {:>5}  {:>7}  {:>9}  {:>16}  {:>12}  {:>26}",
+            format!(
+                "{}/{}",
+                opt(self.worst_touchdown_speed_m_s, 1.0, 3),
+                opt(self.mean_touchdown_speed_m_s, 1.0, 3)
+            ),
+            self.false_landings,
+            self.not_cut,
+            self.lift_offs,
+            opt(self.worst_cut_delay_s, 1.0, 3),
+            opt(self.mean_energy_to_cut_j, 1.0, 3),
+            format!(
+                "{}/{}",
+                opt(self.mean_touchdown_error_m, 100.0, 1),
+                opt(self.worst_touchdown_error_m, 100.0, 1)
+            ),
+        )
+    }
+
     /// The touchdowns of `runs`.
     pub fn of(runs: &[&Metrics]) -> Self {
         let mean = |xs: Vec<f64>| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
@@ -244,6 +273,19 @@ pub fn format_table(rows: &[Comparison], held_out_runs: usize) -> String {
             );
         }
     }
+    let grounded = rows
+        .iter()
+        .flat_map(|r| [("nominal", r.profile, &r.nominal), ("robust", r.profile, &r.robust)]);
+    let mut header = true;
+    for (set, profile, x) in grounded {
+        if let Some(t) = &x.landing.touchdown {
+            if header {
+                let _ = writeln!(s, "To the ground:\n{:<w$} {TOUCHDOWN_HEADER}", "");
+                header = false;
+            }
+            let _ = writeln!(s, "{:<w$} {}", label(profile, set), t.columns());
+        }
+    }
     s
 }
 
@@ -345,6 +387,14 @@ pub fn format_curve(c: &ReserveCurve) -> String {
             opt(l.energy_vs_optimum, 3),
             opt(l.time_vs_minimum, 3)
         );
+    }
+    if c.points.iter().any(|p| p.landing.touchdown.is_some()) {
+        let _ = writeln!(s, "To the ground:\n{:>8} {TOUCHDOWN_HEADER}", "reserve");
+        for p in &c.points {
+            if let Some(t) = &p.landing.touchdown {
+                let _ = writeln!(s, "{:>8.2} {}", p.thrust_reserve, t.columns());
+            }
+        }
     }
     s
 }
