@@ -220,7 +220,7 @@ const TABLE: [Variable; 30] = [
         vr::LAND_VZ_MAX,
         "m/s",
         10.0,
-        "Still: |vz| below this (0.1 m/s, half the final descent speed)",
+        "Still: |vz| below this (0.1 m/s, two thirds of the final descent speed 0.15 m/s)",
     ),
     detector(
         "land_az_max",
@@ -263,7 +263,7 @@ const TABLE: [Variable; 30] = [
         vr::T_MAYBE,
         "s",
         60.0,
-        "How long the vehicle must stay still at zero command before the landing is declared (0.1 s)",
+        "How long the vehicle must stay still at zero command before the landing is declared (0.05 s)",
     ),
     fmu_vehicle::VARIABLES[0],
     fmu_vehicle::VARIABLES[1],

@@ -35,7 +35,7 @@ pub struct LandDetectorConfig {
     /// the final descent of a landing (the flare height 0.1 m plus the same again), far below
     /// the paper's 0.5 m hover so that a hover scenario never arms it.
     pub arm_height: f64,
-    /// Still: |vz_est| below this [m/s]: 0.1 m/s, half the final descent speed 0.2 m/s (PX4
+    /// Still: |vz_est| below this [m/s]: 0.1 m/s, two thirds of the final descent speed 0.15 m/s (PX4
     /// asks its `LNDMC_Z_VEL_MAX`, 0.25 m/s, to be below its landing speed for the same reason:
     /// a vehicle still descending is not still).
     pub vz_max: f64,
@@ -56,9 +56,10 @@ pub struct LandDetectorConfig {
     /// hover would drop a vehicle that is not on the ground by 5 cm before anything sees it).
     pub t_ramp: f64,
     /// How long the vehicle must stay still at zero command before it is declared landed \[s\]:
-    /// 0.1 s. With `t_contact` and `t_ramp`: 0.25 s from the first low command to the cut
-    /// (PX4's `LNDMC_TRIG_TIME` is 1 s for its three stages, for larger vehicles; this tool's
-    /// target is the motors off within 0.5 s of touchdown).
+    /// 0.05 s, ten samples in which a vehicle in the air would read the free fall's -g. With
+    /// `t_contact` and `t_ramp`: 0.2 s from the first low command to the cut (PX4's
+    /// `LNDMC_TRIG_TIME` is 1 s for its three stages, for larger vehicles; this tool's target
+    /// is the motors off within 0.5 s of touchdown).
     pub t_maybe: f64,
 }
 
@@ -73,7 +74,7 @@ impl Default for LandDetectorConfig {
             low_thrust: 0.8,
             t_contact: 0.05,
             t_ramp: 0.1,
-            t_maybe: 0.1,
+            t_maybe: 0.05,
         }
     }
 }

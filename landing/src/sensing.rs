@@ -165,7 +165,7 @@ impl SensorConfig {
             outlier_max: 0.3,
             baro_noise: 0.23,
             baro_drift: 0.01,
-            baro_measurement_noise: 13.2,
+            baro_measurement_noise: 50.0,
             baro_bias_time: 1.5,
             baro_outlier_max: 1.0,
             noise: true,

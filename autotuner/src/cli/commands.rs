@@ -93,6 +93,8 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
     s.thrust_reserve = a.thrust_reserve;
     s.h_start = a.h_start;
     s.h_end = a.h_end;
+    s.flare = a.flare;
+    s.land_speed = a.land_speed;
     s.t_start = a.t_start;
     s.tail = a.tail;
     s.dt = a.dt;

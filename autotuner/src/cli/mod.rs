@@ -105,9 +105,18 @@ pub struct ScenarioArgs {
     /// Hover altitude before the descent \[m\].
     #[arg(long, default_value_t = 2.0)]
     pub h_start: f64,
-    /// Altitude at the end of the descent \[m\] (0: a real landing; touchdown speed reported).
+    /// Altitude at the end of the descent \[m\] (0: a landing to the ground: the profile to
+    /// --flare, then --land-speed down until the land detector cuts the motors; 0.5: the
+    /// paper's hover, Table 2).
     #[arg(long, default_value_t = 0.5)]
     pub h_end: f64,
+    /// A landing's flare height \[m\]: where the profile ends and the final descent begins
+    /// (with --h-end 0).
+    #[arg(long, default_value_t = autotuner::scenario::FLARE)]
+    pub flare: f64,
+    /// A landing's final descent speed [m/s], in (0, 1] (with --h-end 0).
+    #[arg(long, default_value_t = autotuner::scenario::LAND_SPEED)]
+    pub land_speed: f64,
     /// Start of the descent \[s\].
     #[arg(long, default_value_t = 1.0)]
     pub t_start: f64,

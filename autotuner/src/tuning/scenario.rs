@@ -53,10 +53,12 @@ pub const REALISTIC_UNDERSHOOT_TOLERANCE: f64 = 0.02;
 /// ground (a few centimetres, docs/landing.md), so that the profile's braking ends in the air.
 pub const FLARE: f64 = 0.1;
 
-/// The final descent's speed \[m/s\]: 0.2 m/s, below the 0.3 m/s touchdown target with room for
-/// the tracking error (PX4's and ArduPilot's defaults, 0.7 and 0.5 m/s, are for larger
-/// vehicles with landing gear).
-pub const LAND_SPEED: f64 = 0.2;
+/// The final descent's speed \[m/s\]: 0.15 m/s, chosen by measurement (docs/landing.md): the
+/// estimate's velocity drifts below the sonar's floor, so the vehicle touches down up to
+/// 0.1 m/s faster than it is told; 0.15 m/s keeps the validation's worst touchdown under the
+/// 0.3 m/s target (PX4's and ArduPilot's defaults, 0.7 and 0.5 m/s, are for larger vehicles
+/// with landing gear).
+pub const LAND_SPEED: f64 = 0.15;
 
 /// What the controller measures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
