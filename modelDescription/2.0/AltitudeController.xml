@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{8cc9d761-dc95-a39e-09a1-2eae84c1e41e}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{98be57fd-36ba-d38e-7c0a-8b4b28f664bf}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -108,7 +108,7 @@
       <Real unit="m" min="0.0" max="100.0" start="0.2"/>
     </ScalarVariable>
     <!-- index="22" -->
-    <ScalarVariable name="land_vz_max" valueReference="32" description="Still: |vz| below this (0.1 m/s, half the final descent speed)" causality="parameter" variability="fixed">
+    <ScalarVariable name="land_vz_max" valueReference="32" description="Still: |vz| below this (0.1 m/s, two thirds of the final descent speed 0.15 m/s)" causality="parameter" variability="fixed">
       <Real unit="m/s" min="0.0" max="10.0" start="0.1"/>
     </ScalarVariable>
     <!-- index="23" -->
@@ -132,8 +132,8 @@
       <Real unit="s" min="0.0" max="60.0" start="0.1"/>
     </ScalarVariable>
     <!-- index="28" -->
-    <ScalarVariable name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.1 s)" causality="parameter" variability="fixed">
-      <Real unit="s" min="0.0" max="60.0" start="0.1"/>
+    <ScalarVariable name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.05 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="60.0" start="0.05"/>
     </ScalarVariable>
     <!-- index="29" -->
     <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{46122d9d-af0b-b4bf-ce75-2effd538aac5}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{55ac51e7-9dab-7d7e-c78d-2bce7dbe87d4}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -118,7 +118,7 @@
     </ScalarVariable>
     <!-- index="25" -->
     <ScalarVariable name="baro_kf_r" valueReference="32" description="Kalman measurement noise of the bias-corrected barometer (baro_noise squared, 0.0529)" causality="parameter" variability="fixed">
-      <Real unit="m2" min="1e-12" max="1000.0" start="0.0529"/>
+      <Real unit="m2" min="1e-12" max="1000.0" start="50.0"/>
     </ScalarVariable>
     <!-- index="26" -->
     <ScalarVariable name="baro_bias_time" valueReference="33" description="Time constant of the low-pass estimating the barometer&apos;s offset while the sonar is fused (our choice, 1.5 s)" causality="parameter" variability="fixed">
