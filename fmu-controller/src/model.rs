@@ -201,13 +201,31 @@ const TABLE: [Variable; 30] = [
     ),
     Variable::new("landed", vr::LANDED, VarType::Boolean, C::Output, V::Discrete)
         .description("The land detector declared the landing: thrust_cmd is 0 from then on (motor cut)"),
-    Variable::discrete_output("landed_time", vr::LANDED_TIME, "s", "When the landing was declared (-1 until then)"),
-    Variable::new("detector_stage", vr::DETECTOR_STAGE, VarType::Int32, C::Output, V::Discrete).description(
+    Variable::discrete_output(
+        "landed_time",
+        vr::LANDED_TIME,
+        "s",
+        "When the landing was declared (-1 until then)",
+    ),
+    Variable::new(
+        "detector_stage",
+        vr::DETECTOR_STAGE,
+        VarType::Int32,
+        C::Output,
+        V::Discrete,
+    )
+    .description(
         "The land detector's stage: 0 flying, 1 ground contact (command ramping down), 2 maybe landed \
          (command 0), 3 landed",
     ),
-    Variable::new("land_detector", vr::LAND_DETECTOR, VarType::Boolean, C::Parameter, V::Fixed)
-        .description("The land detector and motor cut after the PID (on by default)"),
+    Variable::new(
+        "land_detector",
+        vr::LAND_DETECTOR,
+        VarType::Boolean,
+        C::Parameter,
+        V::Fixed,
+    )
+    .description("The land detector and motor cut after the PID (on by default)"),
     detector(
         "arm_height",
         vr::ARM_HEIGHT,
@@ -506,7 +524,16 @@ impl Model for AltitudeController {
         w.f64(self.thrust_cmd);
         let d = &s.detector;
         w.bool(d.enabled);
-        for x in [d.arm_height, d.vz_max, d.az_max, d.az_tau, d.low_thrust, d.t_contact, d.t_ramp, d.t_maybe] {
+        for x in [
+            d.arm_height,
+            d.vz_max,
+            d.az_max,
+            d.az_tau,
+            d.low_thrust,
+            d.t_contact,
+            d.t_ramp,
+            d.t_maybe,
+        ] {
             w.f64(x);
         }
         w.f64(self.az_meas);
@@ -587,8 +614,13 @@ impl Model for AltitudeController {
             contact_for: contact_for?,
             az_f: az_f?,
         };
-        let detector = LandDetector::from_state(settings.detector, settings.mass * settings.g, settings.sample_time, state)
-            .map_err(|e| StateError(e.to_string()))?;
+        let detector = LandDetector::from_state(
+            settings.detector,
+            settings.mass * settings.g,
+            settings.sample_time,
+            state,
+        )
+        .map_err(|e| StateError(e.to_string()))?;
         if !(0.0..=settings.thrust_max).contains(&thrust_cmd) {
             return Err(StateError(format!(
                 "thrust_cmd {thrust_cmd} N is outside [0, {}] N",

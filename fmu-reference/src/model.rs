@@ -576,8 +576,7 @@ impl Model for LandingReference {
             Some(c) => Some(Guidance::new(c).map_err(|e| format!("guidance: {e}"))?),
             None => None,
         };
-        self.final_descent =
-            FinalDescent::new(self.params.land_speed, self.params.h_end).map_err(|e| e.to_string())?;
+        self.final_descent = FinalDescent::new(self.params.land_speed, self.params.h_end).map_err(|e| e.to_string())?;
         self.move_to(start_time);
         Ok(())
     }
@@ -665,8 +664,9 @@ impl Model for LandingReference {
         let profile = params.build().map_err(StateError)?;
         let mut model = LandingReference::new(params, profile, t?);
         model.inputs = inputs;
-        model.final_descent = FinalDescent::resumed(model.params.land_speed, model.params.h_end, descending.then_some(since))
-            .map_err(|e| StateError(e.to_string()))?;
+        model.final_descent =
+            FinalDescent::resumed(model.params.land_speed, model.params.h_end, descending.then_some(since))
+                .map_err(|e| StateError(e.to_string()))?;
         model.guidance = match (model.params.guidance(Self::SAMPLE_TIME).map_err(StateError)?, n) {
             (None, 0) => None,
             (Some(c), _) => Some(Guidance::from_numbers(c, &numbers).map_err(|e| StateError(e.to_string()))?),

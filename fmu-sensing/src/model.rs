@@ -195,7 +195,7 @@ const TABLE: [Variable; 27] = [
         "m2",
         1e-12,
         1e3,
-        "Kalman measurement noise of the bias-corrected barometer (baro_noise squared, 0.0529)",
+        "Kalman measurement noise of the bias-corrected barometer (50 m2, chosen by measurement: docs/landing.md)",
     ),
     Variable::parameter(
         "baro_bias_time",

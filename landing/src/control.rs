@@ -244,6 +244,7 @@ impl Controller {
             vz_ref: r.vz,
             vz_est: vz,
             az_meas: az,
+            hover: r.thrust_ff,
         };
         self.detector.update(t_end, &seen, u)
     }

@@ -46,9 +46,11 @@ pub struct LandDetectorConfig {
     pub az_max: f64,
     /// Time constant of the accelerometer's low-pass \[s\]: 0.025 s (5 samples).
     pub az_tau: f64,
-    /// Low thrust: the command below this share of the hover thrust m g: 0.8, below the hover
-    /// thrust of the lightest vehicle the tuner's scenario set flies (-10 % payload: 0.9 m g),
-    /// so that no hovering vehicle asks for this little.
+    /// Low thrust: the command below this share of the hover thrust: 0.8. The hover thrust is
+    /// the reference's feedforward, the learned one ([`DetectorInputs::hover`]); against the
+    /// nominal m g, 0.8 is still below the hover thrust of the lightest vehicle the tuner's
+    /// scenario set flies (-10 % payload: 0.9 m g), so that no hovering vehicle asks for this
+    /// little.
     pub low_thrust: f64,
     /// How long the ground-contact conditions must hold \[s\]: 0.05 s (10 periods).
     pub t_contact: f64,
@@ -145,6 +147,11 @@ pub struct DetectorInputs {
     pub vz_est: f64,
     /// The accelerometer's vertical reading [m/s^2].
     pub az_meas: f64,
+    /// The hover thrust the low-thrust test compares with \[N\]: the reference's feedforward,
+    /// which in a landing's final descent is the hover thrust the guidance learned in flight
+    /// (PX4's land detector uses its hover-thrust estimate the same way); not finite or <= 0:
+    /// the detector's own m g.
+    pub hover: f64,
 }
 
 /// The detector's state.
@@ -242,7 +249,12 @@ impl LandDetector {
             }
             Stage::Flying => {
                 let armed = inputs.z_ref < c.arm_height && inputs.vz_ref < 0.0;
-                if armed && u < c.low_thrust * self.hover {
+                let hover = if inputs.hover.is_finite() && inputs.hover > 0.0 {
+                    inputs.hover
+                } else {
+                    self.hover
+                };
+                if armed && u < c.low_thrust * hover {
                     self.contact_for += self.dt;
                 } else {
                     self.contact_for = 0.0;
@@ -297,7 +309,11 @@ impl LandDetector {
         };
         for x in numbers.into_iter().chain([state.contact_for]) {
             if !(x.is_finite() && x >= 0.0) {
-                return Err(Error::range("land detector state", x, "every number must be finite and >= 0"));
+                return Err(Error::range(
+                    "land detector state",
+                    x,
+                    "every number must be finite and >= 0",
+                ));
             }
         }
         d.stage = state.stage;
@@ -318,6 +334,7 @@ mod tests {
             vz_ref: -0.2,
             vz_est,
             az_meas,
+            hover: f64::NAN,
         }
     }
 

@@ -109,8 +109,13 @@ pub struct SensorConfig {
     /// Gauss-Markov process: over a landing of seconds a Gauss-Markov drift with a correlation
     /// time of minutes to hours (AirSim's is 1 h) is one.
     pub baro_drift: f64,
-    /// Measurement noise R of the bias-corrected barometer \[m^2\]: 0.0529 m^2, the square of
-    /// `baro_noise` (0.23 m).
+    /// Measurement noise R of the bias-corrected barometer \[m^2\]: 50 m^2, **chosen by
+    /// measurement** (docs/landing.md): the worst touchdown speed of the tuner's validation runs
+    /// over R in {0.0529 (the barometer's noise variance), 1, 3, 13.2 (its variance scaled like
+    /// the support package's sonar R, 250x), 50, 1000}. Trusted more, the barometer's 0.23 m
+    /// noise jolts the estimate below the sonar's floor, and the guidance and the controller
+    /// with it; over the second or two below the floor the accelerometer carries the estimate
+    /// and the barometer only keeps it from drifting.
     pub baro_measurement_noise: f64,
     /// Time constant of the low-pass that estimates the barometer's offset while the sonar is
     /// fused \[s\]: 1.5 s, **our choice**, near the 1.6 s that minimises the variance of the

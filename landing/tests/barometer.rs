@@ -527,7 +527,8 @@ fn bad_barometer_parameters_are_named() {
     for cfg in edges {
         assert!(cfg.validate().is_ok(), "{cfg:?}");
     }
-    // The defaults and their sources' arithmetic: 0.027 mbar at about 8.4 m/hPa, R its square.
+    // The defaults and their sources' arithmetic: 0.027 mbar at about 8.4 m/hPa; R is the
+    // measured choice (sensing.rs), far above the noise's variance.
     assert!((0.027 * 8.4 - base.baro_noise).abs() < 0.005);
-    assert_eq!(base.baro_measurement_noise, base.baro_noise * base.baro_noise);
+    assert_eq!(base.baro_measurement_noise, 50.0);
 }

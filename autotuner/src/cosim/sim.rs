@@ -576,11 +576,7 @@ impl Metrics {
             cut_time: worst_opt(|m| m.cut_time),
             cut_height: worst_opt(|m| m.cut_height),
             cut_delay: worst_opt(|m| m.cut_delay),
-            energy_to_cut: runs
-                .iter()
-                .map(|m| m.energy_to_cut)
-                .sum::<Option<f64>>()
-                .map(|e| e / n),
+            energy_to_cut: runs.iter().map(|m| m.energy_to_cut).sum::<Option<f64>>().map(|e| e / n),
             touchdown_error: worst_opt(|m| m.touchdown_error.map(f64::abs)),
             lifted_off: runs.iter().any(|m| m.lifted_off),
         })

@@ -3,6 +3,7 @@
 //! ```text
 //! cost(run) = metric + UNDERSHOOT_WEIGHT * max(undershoot - tolerance, 0)
 //!           + effort_weight * effort + chatter_weight * (chatter / (m g))^2
+//!           [+ landing(run), a landing to the ground only, below]
 //! cost      = (mean + w * worst) / (1 + w)   over the evaluation's runs
 //! ```
 //!
@@ -34,6 +35,21 @@
 //! excess cost 1 (m^2 s for ISE), far more than the whole ISE of a good tracker (~1e-3), so the
 //! penalty dominates whenever it is active. A failed run (an error from a backend, a non-finite
 //! command or metric) costs [`FAILED_COST`]: large and finite, never a panic or a NaN.
+//!
+//! **A landing to the ground** (`h_end = 0`) is also priced on how it ends, so that the tuner
+//! cannot buy tracking with gains that never let the motors be cut (weak gains keep the
+//! command near hover on the ground: measured, 40 of 40 held-out runs uncut with the
+//! ISE-only optimum):
+//!
+//! ```text
+//! landing(run) = TOUCHDOWN_WEIGHT * max(touchdown speed - TOUCHDOWN_LIMIT, 0)
+//!              + CUT_WEIGHT * max(time on the ground with the motors on - CUT_LIMIT, 0)
+//!              + UNDERSHOOT_WEIGHT * (altitude of the motor cut)
+//! ```
+//!
+//! The time on the ground runs from the first touchdown to the cut, or to the end of the run
+//! when there is none; a run that never touches down pays for all of it after `t_start`. Each
+//! term is continuous in its violation and, when active, outweighs a good tracker's whole ISE.
 
 use crate::error::Result;
 use crate::fmu::FmuSet;
@@ -59,6 +75,38 @@ pub const FAILED_COST: f64 = 1e6;
 /// 5 ms; the exchange rate says such jitter is as unwelcome as a centimetre of tracking error.
 pub const CHATTER_WEIGHT: f64 = 5.0;
 
+/// The hardest touchdown a landing may make without penalty [m/s]: 0.3 m/s (below PX4's and
+/// ArduPilot's default landing speeds, 0.7 and 0.5 m/s).
+pub const TOUCHDOWN_LIMIT: f64 = 0.3;
+
+/// Cost per m/s of touchdown speed beyond [`TOUCHDOWN_LIMIT`]: 0.1 m/s too fast costs 1.
+pub const TOUCHDOWN_WEIGHT: f64 = 10.0;
+
+/// The time on the ground with the motors on a landing may take without penalty \[s\]: 0.5 s.
+pub const CUT_LIMIT: f64 = 0.5;
+
+/// Cost per second on the ground with the motors on beyond [`CUT_LIMIT`]: 0.1 s costs 1.
+pub const CUT_WEIGHT: f64 = 10.0;
+
+/// The landing terms of a run's cost (0 for a scenario that is not a landing).
+pub fn landing_cost(metrics: &Metrics, scenario: &Scenario) -> f64 {
+    if !scenario.is_landing() {
+        return 0.0;
+    }
+    let m = metrics;
+    let touchdown = m.touchdown_time.map(|t| scenario.t_start + t);
+    let on_ground = match (touchdown, m.cut_delay, m.cut_time) {
+        (Some(_), Some(d), _) => d,
+        (Some(td), None, None) => m.horizon - td,
+        // Cut before any touchdown: priced by its altitude below.
+        (Some(_), None, Some(_)) => 0.0,
+        (None, _, _) => m.horizon - scenario.t_start,
+    };
+    TOUCHDOWN_WEIGHT * (m.touchdown_speed.unwrap_or(0.0) - TOUCHDOWN_LIMIT).max(0.0)
+        + CUT_WEIGHT * (on_ground - CUT_LIMIT).max(0.0)
+        + UNDERSHOOT_WEIGHT * m.cut_height.unwrap_or(0.0)
+}
+
 /// The cost of a run's metrics under `scenario` (finite; [`FAILED_COST`] if anything is not).
 pub fn cost_of(metrics: &Metrics, scenario: &Scenario) -> f64 {
     let excess = (metrics.undershoot - scenario.undershoot_tolerance).max(0.0);
@@ -66,7 +114,8 @@ pub fn cost_of(metrics: &Metrics, scenario: &Scenario) -> f64 {
     let c = metrics.value(scenario.metric)
         + UNDERSHOOT_WEIGHT * excess
         + scenario.effort_weight * metrics.effort
-        + scenario.chatter_weight * jitter * jitter;
+        + scenario.chatter_weight * jitter * jitter
+        + landing_cost(metrics, scenario);
     if c.is_finite() {
         c.min(FAILED_COST)
     } else {
@@ -366,7 +415,54 @@ mod tests {
             saturation_time: 0.0,
             horizon: 1.0,
             steps: 1,
+            touchdown_time: None,
+            cut_time: None,
+            cut_height: None,
+            cut_delay: None,
+            energy_to_cut: None,
+            touchdown_error: None,
+            lifted_off: false,
         }
+    }
+
+    #[test]
+    fn a_landing_pays_for_a_hard_touchdown_motors_left_on_and_a_cut_in_the_air() {
+        let hover = Scenario::ideal(ProfileKind::MinimumTime);
+        let landing = Scenario {
+            h_end: 0.0,
+            ..hover.clone()
+        };
+        let flown = |speed: f64, td: f64, cut: Option<f64>, height: f64| Metrics {
+            horizon: 6.0,
+            touchdown_speed: Some(speed),
+            touchdown_time: Some(td),
+            cut_time: cut,
+            cut_delay: cut.map(|c| c - td),
+            cut_height: cut.map(|_| height),
+            ..metrics(0.5, 0.0)
+        };
+        // Soft, cut in time, on the ground: the tracking alone, as in the hover scenario.
+        let good = flown(0.2, 2.0, Some(2.3), 0.0);
+        assert_eq!(cost_of(&good, &landing), 0.5);
+        assert_eq!(landing_cost(&flown(0.9, 2.0, None, 0.0), &hover), 0.0);
+        // Each violation by its excess, continuously from its limit.
+        let c = |m: &Metrics| cost_of(m, &landing) - 0.5;
+        assert!((c(&flown(0.4, 2.0, Some(2.3), 0.0)) - TOUCHDOWN_WEIGHT * 0.1).abs() < 1e-12);
+        assert_eq!(c(&flown(TOUCHDOWN_LIMIT, 2.0, Some(2.0 + CUT_LIMIT), 0.0)), 0.0);
+        assert!((c(&flown(0.2, 2.0, Some(2.8), 0.0)) - CUT_WEIGHT * 0.3).abs() < 1e-12);
+        // Never cut: the motors ran from touchdown (t_start + 2 s) to the end of the run.
+        let uncut = 6.0 - (landing.t_start + 2.0);
+        assert!((c(&flown(0.2, 2.0, None, 0.0)) - CUT_WEIGHT * (uncut - CUT_LIMIT)).abs() < 1e-12);
+        // A cut 3 cm up, as an undershoot of 3 cm.
+        let air = Metrics {
+            touchdown_speed: None,
+            touchdown_time: None,
+            cut_time: Some(2.0),
+            cut_delay: None,
+            cut_height: Some(0.03),
+            ..metrics(0.5, 0.0)
+        };
+        assert!(c(&air) >= UNDERSHOOT_WEIGHT * 0.03);
     }
 
     #[test]

@@ -21,9 +21,9 @@
 
 use crate::error::{check_range, Error, Result};
 use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Pid};
+use landing::guidance::{Guidance, GuidanceConfig};
 use landing::land_detector::{LandDetector, LandDetectorConfig};
 use landing::profiles::MAX_LAND_SPEED;
-use landing::guidance::{Guidance, GuidanceConfig};
 use landing::{Descent, Profile, ProfileKind, ProfileOptions, SensorConfig, Vehicle};
 use serde::{Deserialize, Serialize};
 use std::fmt;

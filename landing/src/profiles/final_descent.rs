@@ -126,7 +126,10 @@ mod tests {
         }
         assert_eq!(f.since(), Some((2.0, 0.1)));
         let mut g = FinalDescent::resumed(0.2, 0.1, f.since()).unwrap();
-        assert_eq!(g.apply(5.0, over(0.1, true), None, 0.667), f.apply(5.0, over(0.1, true), None, 0.667));
+        assert_eq!(
+            g.apply(5.0, over(0.1, true), None, 0.667),
+            f.apply(5.0, over(0.1, true), None, 0.667)
+        );
     }
 
     #[test]
