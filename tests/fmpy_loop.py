@@ -94,6 +94,7 @@ MARGIN = 0.92  # the realistic loop's share of T_max (totalThrustMaxRelative)
 UNDERSHOOT_WEIGHT = 1e3
 CHATTER_WEIGHT = 5.0
 TOLERANCE = {True: 0.02, False: 0.01}  # undershoot tolerated: realistic, ideal loop [m]
+FLARE, LAND_SPEED = 0.1, 0.15  # a landing's flare height [m] and final descent speed [m/s]
 
 
 class Loop:
@@ -121,24 +122,33 @@ class Loop:
         returns no rows. `reserve=None` flies the open-loop reference (planned for the loop's
         share of T_max); a reserve in (0, 1] the replanning guidance, fed the estimate, the
         accelerometer and the command held over each step. `parrot=True`: the Parrot model's
-        loop (hover feedforward, derivative on the measurement; the open-loop reference)."""
+        loop (hover feedforward, derivative on the measurement; the open-loop reference).
+
+        `h_end = 0` is a landing to the ground: the reference's profile ends at the flare
+        height FLARE and descends from there at LAND_SPEED (its `land_speed`), the controller's
+        land detector reads the accelerometer (`az_meas`), the tracking error is taken against
+        max(z_ref, 0), and the metrics add the hardest touchdown (the plant's `touchdown_speed`,
+        read below 1 mm) and the controller's `landed_time` (None: not cut)."""
         assert not (parrot and reserve is not None), "the Parrot model flies its reference as given"
         m, g = 0.068, 9.81
         hover = m * g
         margin = MARGIN if realistic else 1.0
         guided = reserve is not None
+        landing = h_end == 0.0
+        assert not landing or controller == "fmu", "the land detector is the controller FMU's"
+        ends = {"h_end": FLARE, "land_speed": LAND_SPEED} if landing else {"h_end": h_end}
         self.plant.setup(z0=h_start, vz0=0.0, thrust_cmd=hover)
         t_max = margin * self.plant.getter("T_max")()[0]
         z, vz, az = self.plant.getter("z", "vz", "az")()
         if guided:
             # The nominal vehicle is the guidance's prior; thrust_max what the loop may command.
-            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
+            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, t_start=t_start, **ends,
                                  guidance=2, thrust_reserve=reserve, thrust_max=t_max, delay=1 if realistic else 0,
                                  accel_noise=0.273 if realistic else 0.01, z_est=z, vz_est=vz, az_meas=az,
                                  thrust_cmd=hover)
             put_r = self.reference.setter("z_est", "vz_est", "az_meas", "thrust_cmd")
         else:
-            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, h_end=h_end, t_start=t_start,
+            self.reference.setup(profile=PROFILES.index(profile) + 1, h_start=h_start, t_start=t_start, **ends,
                                  omega_max=self.omega_max * math.sqrt(margin))
         duration = self.reference.getter("duration")()[0]
         if record:
@@ -163,7 +173,7 @@ class Loop:
         if controller == "fmu":
             self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic and not parrot else 1,
                                   derivative=2 if parrot else 1, thrust_max=t_max, sample_time=dt)
-            put_c = self.controller.setter("z_ref", "vz_ref", "thrust_ff", "z", "vz")
+            put_c = self.controller.setter("z_ref", "vz_ref", "thrust_ff", "z", "vz", "az_meas")
             read_c = self.controller.getter("thrust_cmd")
             step_c = self.controller.fmu.doStep
             u = read_c()[0]
@@ -175,10 +185,16 @@ class Loop:
         t, integral = 0.0, 0.0
         ise, last, under, chatter, feedback, previous = 0.0, None, 0.0, 0.0, 0.0, 0.0
         rows = []
+        hardest = None
+        get_touchdown = self.plant.getter("touchdown_speed")
 
         def score(t, z_ref, z):
-            nonlocal ise, last, under
-            e = z_ref - z
+            nonlocal ise, last, under, hardest
+            e = max(z_ref, 0.0) - z
+            if z <= 1e-3:
+                v = get_touchdown()[0]
+                if v > 0.0:
+                    hardest = max(hardest or 0.0, v)
             if last is not None:
                 tp, ep = last
                 ise += 0.5 * (t - tp) * (ep * ep + e * e)
@@ -204,7 +220,7 @@ class Loop:
                 sonar_next, z_next, vz_next, az_next = read_s()
             ff = thrust_ff if realistic and not parrot else hover
             if controller == "fmu":
-                put_c(z_ref, vz_ref, thrust_ff, z_seen, vz_seen)
+                put_c(z_ref, vz_ref, thrust_ff, z_seen, vz_seen, az_seen)
                 step_c(t, dt)
                 u = read_c()[0]
             else:
@@ -231,7 +247,13 @@ class Loop:
         jitter = math.sqrt(chatter / steps) / hover
         cost = (ise + UNDERSHOOT_WEIGHT * max(max(under, 0.0) - TOLERANCE[realistic], 0.0)
                 + (CHATTER_WEIGHT if realistic else 0.0) * jitter * jitter)
-        return rows, {"ise": ise, "undershoot": max(under, 0.0), "cost": cost}
+        metrics = {"ise": ise, "undershoot": max(under, 0.0), "cost": cost}
+        if landing:
+            # (the tuner's cost adds its landing terms, not transcribed here: compare the parts)
+            del metrics["cost"]
+            cut = self.controller.getter("landed_time")()[0]
+            metrics.update(touchdown_speed=hardest, landed_time=cut if cut >= 0.0 else None)
+        return rows, metrics
 
     def evaluate(self, profile, kp, kd, seeds=(1, 2, 3, 4), **kw):
         """The tuner's cost: the mean of the runs' costs over the noise seeds."""

@@ -86,3 +86,29 @@ def test_the_timed_loop_reading_only_what_it_needs_scores_the_same(version):
         loop.close()
     assert rows and not none
     assert {k: bits(v) for k, v in lean.items()} == {k: bits(v) for k, v in full.items()}
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+@pytest.mark.parametrize("profile", sorted(PAPER_GAINS))
+def test_a_landing_to_the_ground_in_fmpy_matches_autotuner_bit_for_bit(version, profile, tmp_path):
+    # The whole landing: flare, final descent, touchdown with its impact on the accelerometer,
+    # the barometer below the sonar's floor, the land detector's cut, the trace after it.
+    kp, kd = PAPER_GAINS[profile]
+    loop = Loop(fmu_root() / version)
+    try:
+        rows, m = loop.run(profile, kp, kd, h_end=0.0, reserve=0.85 if profile != "minimum_time" else 0.65)
+    finally:
+        loop.close()
+    assert m["landed_time"] is not None and m["touchdown_speed"] is not None, m
+    assert rows[-1][2] == 0.0 and rows[-1][8] == 0.0, "on the ground with the motors cut at the end"
+    cli = cli_trace(version, profile, kp, kd, tmp_path, "--h-end", "0")
+    assert len(cli) == len(rows)
+    for i, (ra, rb) in enumerate(zip(cli, rows)):
+        assert tuple(map(bits, ra)) == tuple(map(bits, rb)), f"row {i}: autotuner {ra} fmpy {rb}"
+    out = subprocess.run([str(autotuner_bin()), "evaluate", "--profile", profile, "--kp", repr(kp), "--kd", repr(kd),
+                          "--h-end", "0", "--noise-seeds", "1", "--json", "--fmu-dir", str(fmu_root() / version)],
+                         check=True, capture_output=True, text=True).stdout
+    tuner = json.loads(out)[0]["evaluation"]["metrics"]
+    assert bits(tuner["ise"]) == bits(m["ise"])
+    assert bits(tuner["touchdown_speed"]) == bits(m["touchdown_speed"])
+    assert abs((tuner["cut_time"] + 1.0) - m["landed_time"]) < 1e-9, (tuner["cut_time"], m["landed_time"])

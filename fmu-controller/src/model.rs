@@ -274,7 +274,7 @@ const TABLE: [Variable; 30] = [
         vr::T_RAMP,
         "s",
         60.0,
-        "How long the command ramps to 0 after ground contact (0.1 s)",
+        "How long the command ramps to 0 after ground contact (0.06 s)",
     ),
     detector(
         "t_maybe",

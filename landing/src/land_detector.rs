@@ -52,14 +52,17 @@ pub struct LandDetectorConfig {
     /// scenario set flies (-10 % payload: 0.9 m g), so that no hovering vehicle asks for this
     /// little.
     pub low_thrust: f64,
-    /// How long the ground-contact conditions must hold \[s\]: 0.05 s (10 periods).
+    /// How long the ground-contact conditions must hold \[s\]: 0.05 s (10 periods), the
+    /// shortest with which a command dropped in the air on slow (30 ms) motors is seen falling
+    /// before the contact is taken (0.03 s is not: `landing/tests/land_detector.rs`).
     pub t_contact: f64,
-    /// How long the command ramps to 0 after ground contact \[s\]: 0.1 s (a sudden cut from
-    /// hover would drop a vehicle that is not on the ground by 5 cm before anything sees it).
+    /// How long the command ramps to 0 after ground contact \[s\]: 0.06 s (a sudden cut from
+    /// hover would drop a vehicle that is not on the ground before anything sees it; the ramp
+    /// lets the accelerometer see the fall first).
     pub t_ramp: f64,
     /// How long the vehicle must stay still at zero command before it is declared landed \[s\]:
     /// 0.05 s, ten samples in which a vehicle in the air would read the free fall's -g. With
-    /// `t_contact` and `t_ramp`: 0.2 s from the first low command to the cut (PX4's
+    /// `t_contact` and `t_ramp`: 0.16 s from the first low command to the cut (PX4's
     /// `LNDMC_TRIG_TIME` is 1 s for its three stages, for larger vehicles; this tool's target
     /// is the motors off within 0.5 s of touchdown).
     pub t_maybe: f64,
@@ -75,7 +78,7 @@ impl Default for LandDetectorConfig {
             az_tau: 0.025,
             low_thrust: 0.8,
             t_contact: 0.05,
-            t_ramp: 0.1,
+            t_ramp: 0.06,
             t_maybe: 0.05,
         }
     }
@@ -284,7 +287,10 @@ impl LandDetector {
         };
         match self.stage {
             Stage::Flying => u,
-            Stage::GroundContact { from, since } => u.min(from * (1.0 - since / c.t_ramp)).max(0.0),
+            Stage::GroundContact { from, since } => {
+                let left = if c.t_ramp > 0.0 { 1.0 - since / c.t_ramp } else { 0.0 };
+                u.min(from * left).max(0.0)
+            }
             Stage::MaybeLanded { .. } | Stage::Landed { .. } => 0.0,
         }
     }

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{98be57fd-36ba-d38e-7c0a-8b4b28f664bf}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{1bba4bb9-5a22-7990-b6c0-3169e69144c1}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -128,8 +128,8 @@
       <Real unit="s" min="0.0" max="60.0" start="0.05"/>
     </ScalarVariable>
     <!-- index="27" -->
-    <ScalarVariable name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.1 s)" causality="parameter" variability="fixed">
-      <Real unit="s" min="0.0" max="60.0" start="0.1"/>
+    <ScalarVariable name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.06 s)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0" max="60.0" start="0.06"/>
     </ScalarVariable>
     <!-- index="28" -->
     <ScalarVariable name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.05 s)" causality="parameter" variability="fixed">

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{55ac51e7-9dab-7d7e-c78d-2bce7dbe87d4}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeSensing" guid="{53237c2b-0033-7c71-3842-6522e3e4dc2b}" description="Altitude sensing of a Parrot Rolling Spider: sonar (noise, 0.44 m floor), z accelerometer, one-sample sensor delay and the support package&apos;s Kalman filter on [z, vz]" generationTool="fmu-sensing 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeSensing" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m"/>
@@ -117,7 +117,7 @@
       <Real unit="m/s(1/2)" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
     <!-- index="25" -->
-    <ScalarVariable name="baro_kf_r" valueReference="32" description="Kalman measurement noise of the bias-corrected barometer (baro_noise squared, 0.0529)" causality="parameter" variability="fixed">
+    <ScalarVariable name="baro_kf_r" valueReference="32" description="Kalman measurement noise of the bias-corrected barometer (50 m2, chosen by measurement: docs/landing.md)" causality="parameter" variability="fixed">
       <Real unit="m2" min="1e-12" max="1000.0" start="50.0"/>
     </ScalarVariable>
     <!-- index="26" -->

@@ -935,6 +935,7 @@ fn at(t: f64, e: Error) -> Error {
 mod tests {
     use super::*;
     use landing::control::ControllerOptions;
+    use landing::land_detector::LandDetectorConfig;
 
     #[test]
     fn integrals_of_a_known_signal() {
@@ -1071,6 +1072,51 @@ mod tests {
             .metrics;
         let v = m.touchdown_speed.expect("touches down");
         assert!((0.0..3.0).contains(&v), "{m:?}");
+    }
+
+    #[test]
+    fn a_landing_touches_down_and_is_cut_and_one_without_a_detector_says_it_was_not() {
+        let landing = Scenario {
+            h_end: 0.0,
+            ..Scenario::paper(ProfileKind::MinimumEnergy)
+        };
+        let gains = Gains::pd(6.467, 0.376);
+        let run = simulate(&mut NativeBackend::new(), &landing, &gains, true).expect("run");
+        let m = run.metrics;
+        let (td, cut) = (m.touchdown_time.expect("touched down"), m.cut_time.expect("cut"));
+        assert!(m.cut_height == Some(0.0) && !m.lifted_off, "{m:?}");
+        assert!((m.cut_delay.expect("delay") - (cut - td)).abs() < 1e-12 && cut > td);
+        assert!(m.touchdown_speed.is_some_and(|v| v > 0.05 && v < 0.5), "{m:?}");
+        // The trace: the command is 0 from the cut on, the plant at rest on the ground.
+        let tr = run.trace.expect("trace");
+        for i in (0..tr.t.len()).filter(|&i| tr.t[i] > landing.t_start + cut + 1e-9) {
+            assert_eq!((tr.thrust_cmd[i], tr.z[i]), (0.0, 0.0), "t = {}", tr.t[i]);
+        }
+        // The energy to the cut is the plant's energy then, less the energy at t_start.
+        let at = |t: f64| tr.t.iter().position(|&x| (x - t).abs() < 1e-9).expect("a sample there");
+        let e = tr.energy[at(landing.t_start + cut)] - tr.energy[at(landing.t_start)];
+        assert!((m.energy_to_cut.expect("energy") - e).abs() < 1e-9, "{m:?} vs {e}");
+        // Without a land detector nothing is cut: the metrics say so, the touchdown is kept.
+        let uncut = Scenario {
+            land_detector: LandDetectorConfig {
+                enabled: false,
+                ..LandDetectorConfig::default()
+            },
+            ..landing.clone()
+        };
+        let m = simulate(&mut NativeBackend::new(), &uncut, &gains, false)
+            .expect("run")
+            .metrics;
+        assert!(
+            m.touchdown_speed.is_some() && m.cut_time.is_none() && m.energy_to_cut.is_none(),
+            "{m:?}"
+        );
+        // The hover scenario never arms it.
+        let hover = Scenario::paper(ProfileKind::MinimumEnergy);
+        let m = simulate(&mut NativeBackend::new(), &hover, &gains, false)
+            .expect("run")
+            .metrics;
+        assert!(m.cut_time.is_none() && m.touchdown_speed.is_none(), "{m:?}");
     }
 
     #[test]

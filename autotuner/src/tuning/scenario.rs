@@ -624,6 +624,17 @@ impl Scenario {
             // The final descent from the flare and the detector's stages must fit in the run.
             let needed = self.flare / self.land_speed + self.land_detector.trigger_time();
             let after = horizon - self.t_start - profile.duration();
+            let holds = self.land_detector.trigger_time();
+            if holds > after {
+                return Err(Error::invalid(
+                    "land detector t_contact + t_ramp + t_maybe",
+                    holds,
+                    format!(
+                        "must be shorter than the {after:.3} s the run lasts after the profile (the tail): the \
+                         detector could never declare the landing"
+                    ),
+                ));
+            }
             if needed > after {
                 return Err(Error::invalid(
                     "tail",
@@ -756,6 +767,93 @@ mod tests {
         }
         let s = Scenario::paper(ProfileKind::MinimumTime);
         assert_eq!((s.h_start, s.h_end, s.t_start, s.dt), (2.0, 0.5, 1.0, 0.005));
+    }
+
+    #[test]
+    fn a_landing_refuses_what_it_cannot_fly_naming_the_parameter() {
+        let landing = Scenario {
+            h_end: 0.0,
+            ..Scenario::paper(ProfileKind::MinimumEnergy)
+        };
+        landing.validate().expect("the default landing");
+        assert!(landing.is_landing() && landing.profile_end() == FLARE);
+        for (bad, name) in [
+            (
+                Scenario {
+                    land_speed: 1.5,
+                    ..landing.clone()
+                },
+                "land_speed",
+            ),
+            (
+                Scenario {
+                    land_speed: 0.0,
+                    ..landing.clone()
+                },
+                "land_speed",
+            ),
+            (
+                Scenario {
+                    land_speed: f64::NAN,
+                    ..landing.clone()
+                },
+                "land_speed",
+            ),
+            (
+                Scenario {
+                    flare: 0.0,
+                    ..landing.clone()
+                },
+                "flare",
+            ),
+            (
+                Scenario {
+                    flare: 2.5,
+                    ..landing.clone()
+                },
+                "flare",
+            ),
+            (
+                Scenario {
+                    h_end: -0.01,
+                    ..landing.clone()
+                },
+                "h_end",
+            ),
+        ] {
+            err_names(&bad, name);
+        }
+        // Hold times the run cannot wait out: refused, naming them.
+        let slow = LandDetectorConfig {
+            t_maybe: 5.0,
+            ..LandDetectorConfig::default()
+        };
+        let e = Scenario {
+            land_detector: slow,
+            ..landing.clone()
+        }
+        .validate()
+        .expect_err("hold times longer than the run")
+        .to_string();
+        assert!(e.contains("t_maybe") && e.contains("tail"), "{e}");
+        let e = Scenario {
+            land_detector: LandDetectorConfig {
+                vz_max: -1.0,
+                ..LandDetectorConfig::default()
+            },
+            ..landing.clone()
+        }
+        .validate()
+        .expect_err("a negative threshold")
+        .to_string();
+        assert!(e.contains("vz_max"), "{e}");
+        // The hover scenario never flies the final descent, so its settings are not checked.
+        Scenario {
+            land_speed: 5.0,
+            ..Scenario::paper(ProfileKind::MinimumEnergy)
+        }
+        .validate()
+        .expect("h_end = 0.5 does not land");
     }
 
     #[test]
