@@ -681,7 +681,8 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
         gains.ki,
         ev.backend_info().kind
     );
-    let flight = plot::Flight::new("closed loop", &gains, Ok(trace));
+    let marks = plot::Marks::of(ev.scenario(), &run.metrics);
+    let flight = plot::Flight::new("closed loop", &gains, Ok(trace), marks);
     let figure = plot::Figure13::new(title, ev.scenario(), vec![flight], true);
     let mut files = figure_files(&figure, &a.svg, &a.png)?;
     match &a.csv {

@@ -529,7 +529,9 @@ pub struct Metrics {
     /// The altitude the controller saw at the first touchdown \[m\]: the estimator's error
     /// there (the plant is at 0).
     pub touchdown_error: Option<f64>,
-    /// Left the ground again after a touchdown.
+    /// The highest the plant rose after its first touchdown \[m\] (None: no touchdown).
+    pub rebound: Option<f64>,
+    /// Left the ground again after a touchdown, rising above 1 cm (`rebound` > 0.01 m).
     pub lifted_off: bool,
 }
 
@@ -578,6 +580,7 @@ impl Metrics {
             cut_delay: worst_opt(|m| m.cut_delay),
             energy_to_cut: runs.iter().map(|m| m.energy_to_cut).sum::<Option<f64>>().map(|e| e / n),
             touchdown_error: worst_opt(|m| m.touchdown_error.map(f64::abs)),
+            rebound: worst_opt(|m| m.rebound),
             lifted_off: runs.iter().any(|m| m.lifted_off),
         })
     }
@@ -679,6 +682,7 @@ impl Scorer {
             cut_delay: None,
             energy_to_cut: None,
             touchdown_error: None,
+            rebound: None,
             lifted_off: false,
         }
     }
@@ -696,7 +700,8 @@ struct Touchdown {
     first: Option<(f64, f64)>,
     /// The hardest touchdown's speed so far [m/s].
     hardest: Option<f64>,
-    lifted_off: bool,
+    /// The highest altitude since the first touchdown \[m\].
+    rebound: f64,
     /// The cut's time \[s\], the plant's altitude \[m\] and energy \[J\] then.
     cut: Option<(f64, f64, f64)>,
 }
@@ -709,16 +714,17 @@ impl Touchdown {
             self.first.get_or_insert((t, seen_z));
             self.hardest = Some(self.hardest.unwrap_or(0.0).max(f.touchdown_speed));
         }
-        if self.first.is_some() && z > SETTLING_BAND {
-            self.lifted_off = true;
+        if self.first.is_some() {
+            self.rebound = self.rebound.max(z);
         }
     }
 
     fn finish(&self, m: &mut Metrics, t_start: f64, energy_at_start: Option<f64>) {
         m.touchdown_speed = self.hardest;
         m.touchdown_error = self.first.map(|(_, e)| e);
+        m.rebound = self.first.map(|_| self.rebound);
+        m.lifted_off = self.rebound > SETTLING_BAND;
         m.touchdown_time = self.first.map(|(t, _)| t - t_start);
-        m.lifted_off = self.lifted_off;
         if let Some((t, z, e)) = self.cut {
             m.cut_time = Some(t - t_start);
             m.cut_height = Some(z);

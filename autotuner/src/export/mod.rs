@@ -570,6 +570,7 @@ mod tests {
             cut_delay: None,
             energy_to_cut: None,
             touchdown_error: None,
+            rebound: None,
             lifted_off: false,
         };
         let rows = PAPER_ROWS

@@ -237,24 +237,51 @@ pub struct Flight {
     pub label: String,
     /// Its signals, or why the run failed (then only the legend names it).
     pub trace: std::result::Result<Trace, String>,
+    /// When it first touched down and when its motors were cut \[s\] (a landing to the
+    /// ground; drawn as vertical marks).
+    pub marks: Marks,
+}
+
+/// A landing's events on a [`Flight`]'s time axis \[s\].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Marks {
+    /// The first touchdown.
+    pub touchdown: Option<f64>,
+    /// The motor cut.
+    pub cut: Option<f64>,
+}
+
+impl Marks {
+    /// The events of a run of `scenario` with `metrics` (whose times count from `t_start`).
+    pub fn of(scenario: &Scenario, metrics: &crate::sim::Metrics) -> Self {
+        let at = |t: Option<f64>| t.map(|t| scenario.t_start + t);
+        Marks {
+            touchdown: at(metrics.touchdown_time),
+            cut: at(metrics.cut_time),
+        }
+    }
 }
 
 impl Flight {
     /// A run of `gains` that gave `trace`, labelled "`label` (Kp .., Kd ..)".
-    pub fn new(label: &str, gains: &Gains, trace: std::result::Result<Trace, String>) -> Self {
+    pub fn new(label: &str, gains: &Gains, trace: std::result::Result<Trace, String>, marks: Marks) -> Self {
         Flight {
             label: format!("{label} ({})", gains_text(gains)),
             trace,
+            marks,
         }
     }
 
     /// The run of `gains` in `ev`'s nominal scenario with its first noise seed, recorded.
     pub fn fly(ev: &Evaluator, label: &str, gains: &Gains) -> Self {
-        let trace = ev
-            .run(gains, true)
-            .map_err(|e| e.to_string())
-            .and_then(|run| run.trace.ok_or_else(|| "no trace recorded".to_string()));
-        Flight::new(label, gains, trace)
+        match ev.run(gains, true) {
+            Ok(run) => {
+                let marks = Marks::of(ev.scenario(), &run.metrics);
+                let trace = run.trace.ok_or_else(|| "no trace recorded".to_string());
+                Flight::new(label, gains, trace, marks)
+            }
+            Err(e) => Flight::new(label, gains, Err(e.to_string()), Marks::default()),
+        }
     }
 }
 
@@ -319,9 +346,12 @@ impl Figure for Figure13 {
         let zip = |a: &[f64], b: &[f64]| a.iter().copied().zip(b.iter().copied()).collect::<Vec<_>>();
         let no_points = Vec::new;
 
+        // A landing's final descent runs the reference on below the ground; the ground is
+        // what it asks for there (as the tracking score takes it).
+        let grounded = |t: &Trace| t.z_ref.iter().map(|z| z.max(0.0)).collect::<Vec<f64>>();
         let mut altitude = Vec::new();
         if let Some((_, _, t)) = flown.first() {
-            altitude.push(Line::new("reference z_ref", BLACK, true, zip(&t.t, &t.z_ref)));
+            altitude.push(Line::new("reference z_ref", BLACK, true, zip(&t.t, &grounded(t))));
         }
         let mut error = Vec::new();
         let mut thrust = Vec::new();
@@ -336,7 +366,7 @@ impl Figure for Figure13 {
                     seen,
                 ));
             }
-            let e: Vec<f64> = t.z_ref.iter().zip(&t.z).map(|(r, z)| (r - z) * 1e3).collect();
+            let e: Vec<f64> = grounded(t).iter().zip(&t.z).map(|(r, z)| (r - z) * 1e3).collect();
             error.push(Line::new(f.label.as_str(), colour(i), false, zip(&t.t, &e)));
             thrust.push(Line::new(
                 format!("command, {}", f.label),
@@ -351,6 +381,19 @@ impl Figure for Figure13 {
                     false,
                     zip(&t.t, &t.thrust),
                 ));
+            }
+        }
+        // Touchdown and motor cut, as vertical marks across the thrust panel.
+        for &(i, f, _) in &flown {
+            for (what, at) in [("touchdown", f.marks.touchdown), ("motor cut", f.marks.cut)] {
+                if let Some(at) = at {
+                    thrust.push(Line::new(
+                        format!("{what} at {at:.3} s"),
+                        colour(i).mix(if what == "touchdown" { 0.45 } else { 0.9 }),
+                        true,
+                        vec![(at, 0.0), (at, self.thrust_limit)],
+                    ));
+                }
             }
         }
         for (i, label) in failed() {
@@ -1027,6 +1070,7 @@ mod tests {
                 Flight {
                     label: "broken".into(),
                     trace: Err("no FMU".into()),
+                    marks: Marks::default(),
                 },
             ],
             false,

@@ -75,7 +75,9 @@ const CONTROLLER: Component = Component {
         ("thrust_ff", "input", "N"),
         ("z", "input", "m"),
         ("vz", "input", "m/s"),
+        ("az_meas", "input", "m/s2"),
         ("thrust_cmd", "output", "N"),
+        ("landed_time", "output", "s"),
     ],
 };
 
@@ -89,6 +91,7 @@ const PLANT: Component = Component {
         ("az", "output", "m/s2"),
         ("thrust", "output", "N"),
         ("energy", "output", "J"),
+        ("touchdown_speed", "output", "m/s"),
     ],
 };
 
@@ -114,17 +117,23 @@ const COMMON: [(&str, &str, &str, &str); 4] = [
     ("controller", "thrust_cmd", "plant", "thrust_cmd"),
 ];
 
-/// The realistic loop's measurement path: plant -> sensing -> controller.
-const REALISTIC: [(&str, &str, &str, &str); 5] = [
+/// The realistic loop's measurement path: plant -> sensing -> controller (the accelerometer
+/// to the land detector).
+const REALISTIC: [(&str, &str, &str, &str); 6] = [
     ("plant", "z", "sensing", "z"),
     ("plant", "vz", "sensing", "vz"),
     ("plant", "az", "sensing", "az"),
     ("sensing", "z_est", "controller", "z"),
     ("sensing", "vz_est", "controller", "vz"),
+    ("sensing", "az_imu", "controller", "az_meas"),
 ];
 
 /// The ideal loop's: the plant's exact state to the controller.
-const IDEAL: [(&str, &str, &str, &str); 2] = [("plant", "z", "controller", "z"), ("plant", "vz", "controller", "vz")];
+const IDEAL: [(&str, &str, &str, &str); 3] = [
+    ("plant", "z", "controller", "z"),
+    ("plant", "vz", "controller", "vz"),
+    ("plant", "az", "controller", "az_meas"),
+];
 
 /// The replanning guidance's inputs in the realistic loop: the estimate, the accelerometer,
 /// the command.

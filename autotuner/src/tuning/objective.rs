@@ -45,7 +45,11 @@
 //! landing(run) = TOUCHDOWN_WEIGHT * max(touchdown speed - TOUCHDOWN_LIMIT, 0)
 //!              + CUT_WEIGHT * max(time on the ground with the motors on - CUT_LIMIT, 0)
 //!              + UNDERSHOOT_WEIGHT * (altitude of the motor cut)
+//!              + UNDERSHOOT_WEIGHT * max(rebound - 1 cm, 0)
 //! ```
+//!
+//! (the rebound is the highest the vehicle rises after its first touchdown: touching down
+//! with more thrust than its weight, it lifts off again).
 //!
 //! The time on the ground runs from the first touchdown to the cut, or to the end of the run
 //! when there is none; a run that never touches down pays for all of it after `t_start`. Each
@@ -105,6 +109,7 @@ pub fn landing_cost(metrics: &Metrics, scenario: &Scenario) -> f64 {
     TOUCHDOWN_WEIGHT * (m.touchdown_speed.unwrap_or(0.0) - TOUCHDOWN_LIMIT).max(0.0)
         + CUT_WEIGHT * (on_ground - CUT_LIMIT).max(0.0)
         + UNDERSHOOT_WEIGHT * m.cut_height.unwrap_or(0.0)
+        + UNDERSHOOT_WEIGHT * (m.rebound.unwrap_or(0.0) - crate::sim::SETTLING_BAND).max(0.0)
 }
 
 /// The cost of a run's metrics under `scenario` (finite; [`FAILED_COST`] if anything is not).
@@ -421,6 +426,7 @@ mod tests {
             cut_delay: None,
             energy_to_cut: None,
             touchdown_error: None,
+            rebound: None,
             lifted_off: false,
         }
     }
@@ -453,6 +459,12 @@ mod tests {
         // Never cut: the motors ran from touchdown (t_start + 2 s) to the end of the run.
         let uncut = 6.0 - (landing.t_start + 2.0);
         assert!((c(&flown(0.2, 2.0, None, 0.0)) - CUT_WEIGHT * (uncut - CUT_LIMIT)).abs() < 1e-12);
+        // A rebound of 2 cm after the touchdown: 1 cm above the band.
+        let hop = Metrics {
+            rebound: Some(0.02),
+            ..good
+        };
+        assert!((c(&hop) - UNDERSHOOT_WEIGHT * 0.01).abs() < 1e-9);
         // A cut 3 cm up, as an undershoot of 3 cm.
         let air = Metrics {
             touchdown_speed: None,
