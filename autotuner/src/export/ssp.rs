@@ -480,7 +480,7 @@ mod tests {
     fn a_plant_without_the_optional_outputs_gets_no_connectors_for_them() {
         let s = Scenario::paper(ProfileKind::MinimumEnergy);
         let duration = s.build_profile().expect("profile").duration();
-        let lacks = |n: &str| n != "thrust" && n != "energy";
+        let lacks = |n: &str| n != "thrust" && n != "energy" && n != "touchdown_speed";
         let xml = system_structure(&s, &Gains::pd(0.853, 0.374), duration, lacks).expect("ssd");
         let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
         let connectors = |element: &str| -> Vec<String> {
