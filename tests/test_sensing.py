@@ -14,7 +14,7 @@ from conftest import DT, SENSING_OUTPUTS, VERSIONS, run_cli, run_sensing, sensin
 
 TS = DT
 Q, R, GATE = 0.0005, 0.1, 0.3  # the support package's Estimator.alt.kf and outlier threshold
-R_BARO, GATE_BARO, TAU_BARO = 0.23**2, 1.0, 1.5  # the barometer's R, gate and offset time constant
+R_BARO, GATE_BARO, TAU_BARO = 50.0, 1.0, 1.5  # the barometer's R (chosen by measurement), gate and offset time constant
 A = np.array([[1.0, TS], [0.0, 1.0]])
 B = np.array([0.5 * TS * TS, TS])
 G = np.array([0.0, 1.0])
@@ -71,8 +71,10 @@ def test_kalman_filter_matches_a_numpy_transcription(version, noise, new_sim):
     assert all(y > 0.44 for used, y in zip(rec["sonar_used"], rec["z_sonar"]) if used)
     assert all(y == 0.44 for used, y in zip(rec["baro_used"], rec["z_sonar"]) if used)
     assert sum(map(bool, rec["baro_used"])) > 100
-    # (noise off: the piecewise-constant acceleration of the prediction misses the cosine by 5e-4 m)
-    assert abs(rec["z_est"][-1] - 0.3) < (2e-3 if not noise else 0.15), rec["z_est"][-1]
+    # (noise off: the piecewise-constant acceleration of the prediction misses the cosine by 5e-4 m
+    # per reading on the way down; the barometer, weighted with R = 50 m^2, takes that back slowly:
+    # 3.7 mm are left at the end)
+    assert abs(rec["z_est"][-1] - 0.3) < (5e-3 if not noise else 0.15), rec["z_est"][-1]
 
 
 @pytest.mark.parametrize("version", VERSIONS)

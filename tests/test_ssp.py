@@ -124,9 +124,11 @@ def test_tune_writes_one_complete_package_per_profile(tuned):
                                                    ("QuadrotorPlant", "LandingReference", "AltitudeSensing",
                                                     "AltitudeController")}
         ssd = read_ssd(str(out / f"{profile}.ssp"))  # validates against the SSP 1.0 schema
-        # The loop's nine, and the replanning guidance's four inputs.
+        # The loop's ten (the accelerometer to the land detector included), and the replanning
+        # guidance's four inputs.
         links = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
-        assert len(links) == 13
+        assert len(links) == 14
+        assert ("sensing", "az_imu", "controller", "az_meas") in links
         assert {("sensing", "z_est", "reference", "z_est"), ("sensing", "vz_est", "reference", "vz_est"),
                 ("sensing", "az_imu", "reference", "az_meas"),
                 ("controller", "thrust_cmd", "reference", "thrust_cmd")} <= links
