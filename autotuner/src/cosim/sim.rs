@@ -476,8 +476,9 @@ impl ErrorIntegrals {
     }
 }
 
-/// What a run achieved. Times are measured from the start of the descent `t_start`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// What a run achieved. Times are measured from the start of the descent `t_start`. (The
+/// default is an empty run: zeros, nothing reached, no touchdown.)
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Metrics {
     /// Integral of (z_ref - z)^2 over the run [m^2 s].
     pub ise: f64,
@@ -668,22 +669,14 @@ impl Scorer {
             undershoot: self.undershoot.max(0.0),
             settling_time: self.settle_from.map(|t| (t - self.t_start).max(0.0)),
             landing_time: self.landing,
-            touchdown_speed: None,
             energy: last.energy,
-            descent_energy: None,
             effort,
             chatter,
             saturation_time: saturated,
             horizon,
             steps,
-            touchdown_time: None,
-            cut_time: None,
-            cut_height: None,
-            cut_delay: None,
-            energy_to_cut: None,
-            touchdown_error: None,
-            rebound: None,
-            lifted_off: false,
+            // The descent's energy and the touchdown's figures are the loop's to fill in.
+            ..Metrics::default()
         }
     }
 }

@@ -564,14 +564,7 @@ mod tests {
             saturation_time: 0.0,
             horizon: 5.0,
             steps: 1000,
-            touchdown_time: None,
-            cut_time: None,
-            cut_height: None,
-            cut_delay: None,
-            energy_to_cut: None,
-            touchdown_error: None,
-            rebound: None,
-            lifted_off: false,
+            ..Metrics::default()
         };
         let rows = PAPER_ROWS
             .iter()

@@ -420,11 +420,12 @@ impl Figure for Figure13 {
                 &error,
                 SeriesLabelPosition::UpperRight,
             ),
+            // Upper left: over the hover before the descent, not over a landing's touchdown and cut.
             (
                 &panels[2],
                 "thrust command [N]",
                 &thrust,
-                SeriesLabelPosition::LowerRight,
+                SeriesLabelPosition::UpperLeft,
             ),
         ] {
             let mut chart = line_chart(area, x, (y_desc, y_range(lines)), lines)?;
