@@ -111,6 +111,8 @@ pub mod vr {
     pub const T_RAMP: u32 = 37;
     /// Maybe-landed hold time \[s\].
     pub const T_MAYBE: u32 = 38;
+    /// A touchdown's impact on the accelerometer [m/s2].
+    pub const LAND_IMPACT: u32 = 39;
 }
 
 const fn detector(name: &'static str, vr: u32, unit: &'static str, max: f64, description: &'static str) -> Variable {
@@ -121,7 +123,7 @@ const fn gain(name: &'static str, vr: u32, unit: &'static str, description: &'st
     Variable::parameter(name, vr, unit, 0.0, 1e4, description)
 }
 
-const TABLE: [Variable; 30] = [
+const TABLE: [Variable; 31] = [
     Variable::time(0),
     Variable::input("z_ref", vr::Z_REF, "m", "Altitude reference (from LandingReference)"),
     Variable::input(
@@ -283,6 +285,14 @@ const TABLE: [Variable; 30] = [
         60.0,
         "How long the vehicle must stay still at zero command before the landing is declared (0.05 s)",
     ),
+    detector(
+        "land_impact",
+        vr::LAND_IMPACT,
+        "m/s2",
+        1e3,
+        "A touchdown's impact: az_meas above this while armed holds the command below low_thrust until a fall \
+         is seen (15 m/s2, above what thrust can do in the air; 0: not used)",
+    ),
     fmu_vehicle::VARIABLES[0],
     fmu_vehicle::VARIABLES[1],
 ];
@@ -402,6 +412,7 @@ impl Model for AltitudeController {
             vr::T_CONTACT => s.detector.t_contact,
             vr::T_RAMP => s.detector.t_ramp,
             vr::T_MAYBE => s.detector.t_maybe,
+            vr::LAND_IMPACT => s.detector.impact,
             vr::KP => s.gains.kp,
             vr::KI => s.gains.ki,
             vr::KD => s.gains.kd,
@@ -442,6 +453,7 @@ impl Model for AltitudeController {
             (vr::T_CONTACT, Value::Float64(x)) => s.detector.t_contact = x,
             (vr::T_RAMP, Value::Float64(x)) => s.detector.t_ramp = x,
             (vr::T_MAYBE, Value::Float64(x)) => s.detector.t_maybe = x,
+            (vr::LAND_IMPACT, Value::Float64(x)) => s.detector.impact = x,
             (vr::KP, Value::Float64(x)) => s.gains.kp = x,
             (vr::KI, Value::Float64(x)) => s.gains.ki = x,
             (vr::KD, Value::Float64(x)) => s.gains.kd = x,
@@ -533,6 +545,7 @@ impl Model for AltitudeController {
             d.t_contact,
             d.t_ramp,
             d.t_maybe,
+            d.impact,
         ] {
             w.f64(x);
         }
@@ -548,6 +561,7 @@ impl Model for AltitudeController {
         for x in [a, b, state.contact_for, state.az_f] {
             w.f64(x);
         }
+        w.bool(state.touched);
     }
 
     fn load(r: &mut StateReader<'_>) -> Result<Self, StateError> {
@@ -586,7 +600,8 @@ impl Model for AltitudeController {
         pid.restore(r.f64()?).map_err(|e| StateError(e.to_string()))?;
         let thrust_cmd = r.f64()?;
         let enabled = r.bool()?;
-        let [arm_height, vz_max, az_max, az_tau, low_thrust, t_contact, t_ramp, t_maybe] = [(); 8].map(|()| r.f64());
+        let [arm_height, vz_max, az_max, az_tau, low_thrust, t_contact, t_ramp, t_maybe, impact] =
+            [(); 9].map(|()| r.f64());
         settings.detector = LandDetectorConfig {
             enabled,
             arm_height: arm_height?,
@@ -597,6 +612,7 @@ impl Model for AltitudeController {
             t_contact: t_contact?,
             t_ramp: t_ramp?,
             t_maybe: t_maybe?,
+            impact: impact?,
         };
         let az_meas = r.f64()?;
         let stage = r.i32()?;
@@ -613,6 +629,7 @@ impl Model for AltitudeController {
             stage,
             contact_for: contact_for?,
             az_f: az_f?,
+            touched: r.bool()?,
         };
         let detector = LandDetector::from_state(
             settings.detector,

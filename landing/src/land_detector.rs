@@ -66,6 +66,14 @@ pub struct LandDetectorConfig {
     /// `LNDMC_TRIG_TIME` is 1 s for its three stages, for larger vehicles; this tool's target
     /// is the motors off within 0.5 s of touchdown).
     pub t_maybe: f64,
+    /// A touchdown's impact: an accelerometer reading above this [m/s^2] while armed (0: not
+    /// used): 15 m/s^2, above anything thrust can do in the air (T_max / m - g is 7.9 m/s^2
+    /// for the Rolling Spider, 9.8 for one 10 % light) by 13 standard deviations of the
+    /// noisiest accelerometer the tuner flies, and below the 20 m/s^2 of a 0.1 m/s touchdown
+    /// sampled at 200 Hz. After one, the command is held below the low-thrust threshold, so
+    /// that a vehicle that touched down braking does not lift off again; a fall seen by the
+    /// accelerometer releases the hold.
+    pub impact: f64,
 }
 
 impl Default for LandDetectorConfig {
@@ -80,6 +88,7 @@ impl Default for LandDetectorConfig {
             t_contact: 0.05,
             t_ramp: 0.06,
             t_maybe: 0.05,
+            impact: 15.0,
         }
     }
 }
@@ -105,7 +114,8 @@ impl LandDetectorConfig {
         check("low_thrust", self.low_thrust, 0.0, 1.0, "(share of m g)")?;
         check("t_contact", self.t_contact, 0.0, MAX_HOLD, "s")?;
         check("t_ramp", self.t_ramp, 0.0, MAX_HOLD, "s")?;
-        check("t_maybe", self.t_maybe, 0.0, MAX_HOLD, "s")
+        check("t_maybe", self.t_maybe, 0.0, MAX_HOLD, "s")?;
+        check("impact", self.impact, 0.0, 1e3, "m/s^2 (0: not used)")
     }
 
     /// The shortest time from the first low command to the cut \[s\]: a run shorter than
@@ -170,6 +180,8 @@ pub struct LandDetector {
     contact_for: f64,
     /// The low-passed accelerometer [m/s^2].
     az_f: f64,
+    /// A touchdown's impact was read (and no fall since).
+    touched: bool,
 }
 
 /// Everything that changes while the detector runs (for FMU states).
@@ -181,6 +193,8 @@ pub struct DetectorState {
     pub contact_for: f64,
     /// The low-passed accelerometer [m/s^2].
     pub az_f: f64,
+    /// A touchdown's impact was read (and no fall since).
+    pub touched: bool,
 }
 
 impl LandDetector {
@@ -204,6 +218,7 @@ impl LandDetector {
             stage: Stage::Flying,
             contact_for: 0.0,
             az_f: az0,
+            touched: false,
         })
     }
 
@@ -244,6 +259,25 @@ impl LandDetector {
         let alpha = self.dt / (c.az_tau + self.dt);
         self.az_f += alpha * (inputs.az_meas - self.az_f);
         let still = inputs.vz_est.abs() < c.vz_max && self.az_f.abs() < c.az_max;
+        let armed = inputs.z_ref < c.arm_height && inputs.vz_ref < 0.0;
+        let hover = if inputs.hover.is_finite() && inputs.hover > 0.0 {
+            inputs.hover
+        } else {
+            self.hover
+        };
+        if armed && c.impact > 0.0 && inputs.az_meas > c.impact {
+            self.touched = true;
+        }
+        if self.az_f < -c.az_max {
+            self.touched = false;
+        }
+        // After an impact, below the low-thrust threshold: on the ground it holds the vehicle
+        // there (and starts the ground contact); in the air it would show as a fall.
+        let u = if self.touched {
+            u.min(0.95 * c.low_thrust * hover)
+        } else {
+            u
+        };
         self.stage = match self.stage {
             Stage::Landed { at } => Stage::Landed { at },
             _ if !still => {
@@ -251,12 +285,6 @@ impl LandDetector {
                 Stage::Flying
             }
             Stage::Flying => {
-                let armed = inputs.z_ref < c.arm_height && inputs.vz_ref < 0.0;
-                let hover = if inputs.hover.is_finite() && inputs.hover > 0.0 {
-                    inputs.hover
-                } else {
-                    self.hover
-                };
                 if armed && u < c.low_thrust * hover {
                     self.contact_for += self.dt;
                 } else {
@@ -301,6 +329,7 @@ impl LandDetector {
             stage: self.stage,
             contact_for: self.contact_for,
             az_f: self.az_f,
+            touched: self.touched,
         }
     }
 
@@ -324,6 +353,7 @@ impl LandDetector {
         }
         d.stage = state.stage;
         d.contact_for = state.contact_for;
+        d.touched = state.touched;
         Ok(d)
     }
 }
@@ -421,6 +451,36 @@ mod tests {
             }
             assert!(k < 5, "still ramping after {k} periods of falling");
         }
+    }
+
+    #[test]
+    fn an_impact_holds_the_command_below_low_thrust_until_a_fall() {
+        let c = LandDetectorConfig::default();
+        let mut d = LandDetector::new(c, HOVER, 0.005, 0.0).unwrap();
+        let cap = 0.95 * c.low_thrust * HOVER;
+        // Below the impact threshold, or not armed: no hold.
+        assert_eq!(d.update(0.005, &inputs(-0.15, c.impact - 1.0), HOVER), HOVER);
+        let disarmed = DetectorInputs {
+            z_ref: 1.0,
+            ..inputs(-0.15, 30.0)
+        };
+        assert_eq!(d.update(0.01, &disarmed, HOVER), HOVER);
+        // The impact of a 0.15 m/s touchdown (30 m/s^2 in one sample): held from then on.
+        assert_eq!(d.update(0.015, &inputs(-0.15, 30.0), HOVER), cap);
+        assert_eq!(d.update(0.02, &inputs(0.0, 0.0), 1.2 * HOVER), cap);
+        assert!(d.state().touched);
+        // A fall (the filtered accelerometer past -az_max) releases it.
+        let mut t = 0.02;
+        while d.state().touched {
+            t += 0.005;
+            d.update(t, &inputs(0.0, -9.0), HOVER);
+            assert!(t < 0.2);
+        }
+        assert_eq!(d.update(t + 0.005, &inputs(-0.3, -9.0), HOVER), HOVER);
+        // 0 turns it off.
+        let off = LandDetectorConfig { impact: 0.0, ..c };
+        let mut d = LandDetector::new(off, HOVER, 0.005, 0.0).unwrap();
+        assert_eq!(d.update(0.005, &inputs(-0.15, 30.0), HOVER), HOVER);
     }
 
     #[test]

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{1bba4bb9-5a22-7990-b6c0-3169e69144c1}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{614f5f76-50d2-c0a9-b768-4310ef03f677}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -136,10 +136,14 @@
       <Real unit="s" min="0.0" max="60.0" start="0.05"/>
     </ScalarVariable>
     <!-- index="29" -->
+    <ScalarVariable name="land_impact" valueReference="39" description="A touchdown&apos;s impact: az_meas above this while armed holds the command below low_thrust until a fall is seen (15 m/s2, above what thrust can do in the air; 0: not used)" causality="parameter" variability="fixed">
+      <Real unit="m/s2" min="0.0" max="1000.0" start="15.0"/>
+    </ScalarVariable>
+    <!-- index="30" -->
     <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">
       <Real unit="kg" min="1e-6" max="10000.0" start="0.068"/>
     </ScalarVariable>
-    <!-- index="30" -->
+    <!-- index="31" -->
     <ScalarVariable name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed">
       <Real unit="m/s2" min="0.01" max="100.0" start="9.81"/>
     </ScalarVariable>

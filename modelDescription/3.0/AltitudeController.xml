@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{aa5f8360-457b-2610-d526-989feb04bea4}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{f50228b4-b859-2cfd-f872-72ed29819852}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="1"/>
@@ -71,6 +71,7 @@
     <Float64 name="t_contact" valueReference="36" description="How long the ground-contact conditions must hold (0.05 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.05"/>
     <Float64 name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.06 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.06"/>
     <Float64 name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.05 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.05"/>
+    <Float64 name="land_impact" valueReference="39" description="A touchdown&apos;s impact: az_meas above this while armed holds the command below low_thrust until a fall is seen (15 m/s2, above what thrust can do in the air; 0: not used)" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.0" max="1000.0" start="15.0"/>
     <Float64 name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed" declaredType="Mass" min="1e-6" max="10000.0" start="0.068"/>
     <Float64 name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.01" max="100.0" start="9.81"/>
   </ModelVariables>

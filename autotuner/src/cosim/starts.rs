@@ -159,6 +159,7 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         ("t_contact", Start::Real(d.t_contact)),
         ("t_ramp", Start::Real(d.t_ramp)),
         ("t_maybe", Start::Real(d.t_maybe)),
+        ("land_impact", Start::Real(d.impact)),
     ];
     Ok(Starts {
         plant,

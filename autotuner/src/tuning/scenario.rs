@@ -726,6 +726,7 @@ impl Scenario {
                         "enabled": d.enabled, "arm_height_m": d.arm_height, "vz_max_m_s": d.vz_max,
                         "az_max_m_s2": d.az_max, "az_tau_s": d.az_tau, "low_thrust": d.low_thrust,
                         "t_contact_s": d.t_contact, "t_ramp_s": d.t_ramp, "t_maybe_s": d.t_maybe,
+                        "impact_m_s2": d.impact,
                     },
                 })
             }),
