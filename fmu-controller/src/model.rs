@@ -506,12 +506,15 @@ impl Model for AltitudeController {
             vz: vz_ref,
             thrust_ff,
         };
+        // Refused before it reaches the land detector, whose accelerometer filter would keep it.
+        if !self.az_meas.is_finite() {
+            return Err(format!("az_meas = {} must be finite (m/s2)", self.az_meas));
+        }
         let u = self.controller.update(t + h, &r, z, vz, self.az_meas);
-        if !(u.is_finite() && self.az_meas.is_finite()) {
+        if !u.is_finite() {
             return Err(format!(
                 "the thrust command is not finite ({u}) for z_ref = {z_ref}, vz_ref = {vz_ref}, \
-                 thrust_ff = {thrust_ff}, z = {z}, vz = {vz}, az_meas = {}",
-                self.az_meas
+                 thrust_ff = {thrust_ff}, z = {z}, vz = {vz}"
             ));
         }
         self.thrust_cmd = u;
