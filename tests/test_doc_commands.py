@@ -16,7 +16,9 @@ a command no rule knows fails the test, so nothing shown is skipped.
   appended for the flags it does not show (fewer starts, iterations, seeds, scenarios, one
   profile): the shown flags as shown, only the budget smaller. `bench` is only parsed: whatever
   its `--seconds`, it tunes four profiles and times a tuning on 1 and all threads (minutes),
-  and what it measures is the loop the other tests run.
+  and what it measures is the loop the other tests run. `methods` is only parsed too: it runs
+  ten optimiser settings on five profiles (minutes); the reference grids it reads are checked against
+  their scenarios and the default search by autotuner/tests/tune_vs_grid.rs.
 - **scripts/run main ARGS**: the script runs `autotuner tune --robust` with the five profiles and
   `--h-end 0` unless ARGS name them; the test reads that line from scripts/run and runs the same
   arguments through the autotuner rule.
@@ -65,7 +67,7 @@ SHORTER = {
     "evaluate": {"--profile": "minimum_energy", "--noise-seeds": "1", "--scenarios": "2"},
 }
 # Parsed, not run (see the module doc).
-PARSED_ONLY = {"bench"}
+PARSED_ONLY = {"bench", "methods"}
 
 
 def subcommands(cli) -> list[str]:

@@ -121,6 +121,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Ssp(a) => commands::ssp(a)?,
         Command::Evaluate(a) => commands::evaluate(a)?,
         Command::Bench(a) => commands::bench(a)?,
+        Command::Methods(a) => commands::methods(a)?,
         Command::Bundle(a) => {
             let workspace = a.workspace.unwrap_or_else(bundle::default_workspace);
             for path in bundle::bundle(&workspace).map_err(Failure::Run)? {

@@ -196,6 +196,23 @@ fn zero_starts_is_refused_with_its_range() {
 }
 
 #[test]
+fn optimiser_budgets_it_cannot_spend_are_refused_with_what_would_do() {
+    let tune = |flags: &str| {
+        let args: Vec<&str> = ["tune", "--backend", "native"]
+            .into_iter()
+            .chain(flags.split(' '))
+            .collect();
+        run(&args)
+    };
+    assert_fails(&tune("--rel-tolerance 0.5"), 2, "rel_tolerance", &["0.5", "[0, 0.1]"]);
+    // grid_local starts its local searches from grid points: 10 of a 3 x 3 grid cannot be.
+    let r = tune("--method grid_local --design-points 3 --starts 10");
+    assert_fails(&r, 2, "starts", &["at most 9", "--design-points 4"]);
+    let r = tune("--method grid_local --design-points 1");
+    assert_fails(&r, 2, "design_points", &["[2, 101]"]);
+}
+
+#[test]
 fn unknown_profile_lists_the_known_ones() {
     for cmd in ["tune", "simulate", "evaluate"] {
         let r = run(&[cmd, "--backend", "native", "--profile", "nope"]);

@@ -1,8 +1,9 @@
 //! The optimiser against an exhaustive grid, and its determinism (native backend).
 
+use autotuner::method_study::{Case, Reference};
 use autotuner::objective::Evaluator;
 use autotuner::scenario::Scenario;
-use autotuner::tune::{grid_search, paper_gains, tune, Method, TuneOptions};
+use autotuner::tune::{grid_search, paper_gains, tune, Method, TuneOptions, DEFAULT_PROFILES};
 use landing::control::Gains;
 use landing::ProfileKind;
 
@@ -144,4 +145,112 @@ fn ki_can_be_tuned() {
         pd_only.cost,
         fixed_opts.ki
     );
+}
+
+/// The relative stop minimises ln(cost), which orders the points as the cost does: Nelder-Mead
+/// takes the very same steps and only stops sooner. The stopped run is the first iterations of
+/// the unstopped one, bit for bit.
+#[test]
+fn the_relative_stop_takes_the_same_steps_and_stops_sooner() {
+    let ev = Evaluator::native(Scenario::paper(ProfileKind::MinimumEnergy)).expect("scenario");
+    let stopped = TuneOptions {
+        starts: 2,
+        rel_tolerance: 1e-4,
+        ..TuneOptions::default()
+    };
+    let a = tune(&ev, &stopped).expect("tune");
+    for run in &a.runs {
+        assert!(run.iterations < stopped.max_iters, "{run:?} did not stop early");
+    }
+    // Unstopped, as many iterations as the longer stopped run: each start then goes at least
+    // as far; cut at each run's own count, the same point.
+    for (i, run) in a.runs.iter().enumerate() {
+        let b = tune(
+            &ev,
+            &TuneOptions {
+                rel_tolerance: 0.0,
+                max_iters: run.iterations,
+                ..stopped
+            },
+        )
+        .expect("tune");
+        assert_eq!(b.runs[i].start, run.start);
+        assert_eq!(b.runs[i].best, run.best, "start {i}");
+        // exp(ln c) is c within a few ulps.
+        assert!(
+            (b.runs[i].cost - run.cost).abs() <= 4.0 * f64::EPSILON * run.cost,
+            "start {i}"
+        );
+    }
+}
+
+#[test]
+fn grid_local_is_the_same_on_any_thread_count() {
+    let ev = Evaluator::native(Scenario::paper(ProfileKind::VelocityPenalized)).expect("scenario");
+    let opts = TuneOptions {
+        method: Method::GridLocal,
+        design_points: 5,
+        starts: 2,
+        ..TuneOptions::default()
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("pool");
+    let a = one.install(|| tune(&ev, &opts)).expect("tune");
+    let b = two.install(|| tune(&ev, &opts)).expect("tune");
+    assert_eq!(a.runs, b.runs);
+    assert_eq!(a.gains, b.gains);
+    assert_eq!(a.evaluations, b.evaluations);
+    // The grid (25 evaluations of 4 noise seeds) and two local searches from separate points.
+    assert_eq!(a.runs.len(), 2);
+    assert_ne!(a.runs[0].start, a.runs[1].start);
+    assert!(a.evaluations > 25 * 4);
+}
+
+/// How far above a fine grid's best the default search may end: 0.7 %. The measured worst is
+/// 0.65 % (energy_optimal in the hover, where the 101 x 101 grid lands in a narrow pocket that
+/// none of the studied methods finds: docs/performance.md, "Which optimiser"); in the seven
+/// other cases it ends below the grid's best.
+const GAP_LIMIT: f64 = 0.007;
+
+/// The checked-in fine grids (`autotuner/tests/reference/`, made by the command each records)
+/// against the default search, on the nominal scenario of `tune` (the paper's hover at 0.5 m)
+/// and of the main job (a landing to the ground): the default is compared with an exhaustive
+/// grid it did not make.
+#[test]
+fn the_default_search_reaches_the_fine_grids_best() {
+    let opts = TuneOptions::default();
+    for (file, h_end) in [("optimum_hover.json", 0.5), ("optimum_landing.json", 0.0)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/reference")
+            .join(file);
+        let text = std::fs::read_to_string(&path).expect("reference");
+        let reference: Reference = serde_json::from_str(&text).expect("reference JSON");
+        assert!(reference.grid >= 101, "{file}: a {} grid", reference.grid);
+        for kind in DEFAULT_PROFILES {
+            let case = Case {
+                profile: kind,
+                robust: false,
+                evaluator: Evaluator::native(Scenario {
+                    h_end,
+                    ..Scenario::paper(kind)
+                })
+                .expect("scenario"),
+            };
+            let grid = reference.case(&case, &opts).expect("the reference's case");
+            let found = tune(&case.evaluator, &opts).expect("tune");
+            let gap = found.evaluation.cost / grid.best_cost - 1.0;
+            eprintln!(
+                "{file} {kind}: {:.6e} ({} runs) vs the grid's {:.6e}: {:+.3} %",
+                found.evaluation.cost,
+                found.evaluations,
+                grid.best_cost,
+                100.0 * gap
+            );
+            assert!(
+                gap <= GAP_LIMIT,
+                "{file} {kind}: {:+.3} % above the grid's best",
+                100.0 * gap
+            );
+        }
+    }
 }

@@ -2,9 +2,9 @@
 //! output. Bad argument values are usage failures (exit 2), failures of the work exit 1.
 
 use crate::cli::{
-    BackendArg, BackendArgs, BenchArgs, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, GuidanceArg, InitialInputsArg, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs,
-    SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
+    BackendArg, BackendArgs, BenchArgs, CasesArg, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
+    GainSpaceArg, GuidanceArg, InitialInputsArg, MethodsArgs, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs,
+    ScheduleArgs, SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
 };
 use crate::Failure;
 use autotuner::error::Error;
@@ -377,6 +377,8 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         seed: a.seed,
         max_iters: a.max_iters,
         particles: a.particles,
+        rel_tolerance: a.rel_tolerance,
+        design_points: a.design_points,
         ..TuneOptions::default()
     };
     opts.validate().map_err(fail)?;
@@ -398,6 +400,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     let unit = match opts.method {
         tune::Method::NelderMead => "starts",
         tune::Method::ParticleSwarm => "swarm",
+        tune::Method::GridLocal => "points",
     };
     let watched = |what: &'static str| {
         move |i: usize, ev: &Evaluator, search: tune::Search| {
@@ -555,6 +558,7 @@ pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
         starts: a.starts,
         max_iters: a.max_iters,
         seed: a.seed,
+        rel_tolerance: a.rel_tolerance,
         ..TuneOptions::default()
     };
     opts.validate().map_err(fail)?;
@@ -906,6 +910,7 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
             "tuned_cost": tuned.evaluation.cost,
             "tuned_runs": tuned.evaluations,
             "grid_points": a.grid * a.grid,
+            "grid_runs": a.grid * a.grid * ev.runs().len(),
             "grid_best_cost": best.best.cost,
             "grid_best": best.best.gains,
         }));
@@ -950,17 +955,74 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
         }
         println!();
         print!("{}", bench::format_report(&evals, &threads, same));
-        println!("\noptimiser vs exhaustive {0}x{0} grid (native)", a.grid);
+        println!(
+            "\noptimiser vs exhaustive {0}x{0} grid (native; closed-loop runs, every noise seed counted)",
+            a.grid
+        );
         for g in &grid {
             println!(
-                "{:>20} tuned {:.4e} ({} runs)  grid best {:.4e} ({} runs)",
+                "{:>20} tuned {:.4e} ({} runs)  grid best {:.4e} ({} points, {} runs)",
                 g["profile"].as_str().unwrap_or("?"),
                 g["tuned_cost"].as_f64().unwrap_or(f64::NAN),
                 g["tuned_runs"],
                 g["grid_best_cost"].as_f64().unwrap_or(f64::NAN),
-                g["grid_points"]
+                g["grid_points"],
+                g["grid_runs"]
             );
         }
+    }
+    Ok(())
+}
+
+/// `methods`: the optimiser study (or, with --write-reference, its reference grids).
+pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
+    use autotuner::method_study::{self, Case, Reference};
+    const MAIN_JOB: [ProfileKind; 5] = [
+        ProfileKind::MinimumTime,
+        ProfileKind::MinimumEnergy,
+        ProfileKind::VelocityPenalized,
+        ProfileKind::VelocityPenalizedPaper,
+        ProfileKind::EnergyOptimal,
+    ];
+    let kinds = profiles_or(&a.profiles, &MAIN_JOB);
+    let (set, aggregate) = scenario_set(&a.set)?;
+    let mut cases = Vec::new();
+    for &k in &kinds {
+        let s = scenario(k, &a.scenario)?;
+        if a.only != Some(CasesArg::Robust) {
+            cases.push(Case {
+                profile: k,
+                robust: false,
+                evaluator: Evaluator::native(s.clone()).map_err(fail)?,
+            });
+        }
+        if a.only != Some(CasesArg::Nominal) {
+            let runs = set.runs(&s).map_err(fail)?;
+            cases.push(Case {
+                profile: k,
+                robust: true,
+                evaluator: Evaluator::over(s, runs, aggregate, BackendSpec::Native).map_err(fail)?,
+            });
+        }
+    }
+    let base = TuneOptions::default();
+    let path = &a.reference;
+    if a.write_reference {
+        let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
+        let r = method_study::reference(&cases, &base, a.grid, &format!("autotuner {command}")).map_err(fail)?;
+        write_files(&[(path.clone(), format!("{}\n", json(&r)?).into_bytes())])?;
+        eprintln!("methods: wrote {} cases to {}", r.cases.len(), path.display());
+        return Ok(());
+    }
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Failure::Usage(format!("--reference {}: {e}", path.display())))?;
+    let reference: Reference =
+        serde_json::from_str(&text).map_err(|e| Failure::Usage(format!("--reference {}: {e}", path.display())))?;
+    let trials = method_study::study(&cases, &reference, &method_study::candidates(&base), &base).map_err(fail)?;
+    if a.json {
+        println!("{}", json(&trials)?);
+    } else {
+        print!("{}", method_study::format_table(&trials, 1e-3));
     }
     Ok(())
 }

@@ -55,6 +55,10 @@ pub enum Command {
     /// Closed-loop evaluations per second (native vs FMU 2.0 vs FMU 3.0), the plant step and a
     /// C call doing no work through the C API, and tune wall time on 1 vs all threads.
     Bench(BenchArgs),
+    /// Every candidate optimiser on each profile, nominal and on the scenario set, against the
+    /// best cost of an exhaustive fine grid (native loop): closed-loop runs spent and the gap
+    /// to the best known (docs/performance.md, "Which optimiser").
+    Methods(MethodsArgs),
 }
 
 /// Where the closed loop runs.
@@ -289,7 +293,8 @@ pub struct TuneArgs {
     pub backend: BackendArgs,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Optimiser: nelder_mead (multi-start) or particle_swarm.
+    /// Optimiser: nelder_mead (multi-start), particle_swarm, or grid_local (a coarse grid, then
+    /// Nelder-Mead from its best points; docs/performance.md, "Which optimiser").
     #[arg(long, default_value = "nelder_mead")]
     pub method: autotuner::tune::Method,
     /// Kp bounds LO,HI [N/m] (log-scaled search when LO > 0).
@@ -324,6 +329,14 @@ pub struct TuneArgs {
     /// Swarm size (particle_swarm).
     #[arg(long, default_value_t = 24)]
     pub particles: usize,
+    /// Nelder-Mead stops when its simplex's costs agree to this relative spread (the standard
+    /// deviation of their logarithms), in [0, 0.1]; 0: run every iteration (the search before
+    /// this stop, bit for bit).
+    #[arg(long, default_value_t = autotuner::tune::REL_TOLERANCE)]
+    pub rel_tolerance: f64,
+    /// Points per axis of grid_local's coarse grid, in [2, 101].
+    #[arg(long, default_value_t = 7)]
+    pub design_points: usize,
     /// Write gains.json, gains.csv, gains.md, gains.h, gains_parrot.m, PX4 .params and ArduPilot
     /// .parm files, one SSP 1.0 package <profile>.ssp per profile and the plots (per profile
     /// <profile>_figure13.png/.svg: reference vs tuned vs Table 2 closed loop;
@@ -380,6 +393,9 @@ pub struct ScheduleArgs {
     /// Iterations per Nelder-Mead run.
     #[arg(long, default_value_t = 100)]
     pub max_iters: u64,
+    /// Nelder-Mead's relative stop, as `tune --rel-tolerance`.
+    #[arg(long, default_value_t = autotuner::tune::REL_TOLERANCE)]
+    pub rel_tolerance: f64,
     /// Seed of the start points.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -568,6 +584,43 @@ pub struct BenchArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `methods`.
+#[derive(Debug, clap::Args)]
+pub struct MethodsArgs {
+    /// Profiles (repeatable; default: the main job's five).
+    #[arg(long = "profile")]
+    pub profiles: Vec<landing::ProfileKind>,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    #[command(flatten)]
+    pub set: ScenarioSetArgs,
+    /// The reference (JSON): each case's fine-grid best. Read, or written with
+    /// --write-reference.
+    #[arg(long)]
+    pub reference: std::path::PathBuf,
+    /// Compute the fine grids and write --reference (instead of running the candidates).
+    #[arg(long)]
+    pub write_reference: bool,
+    /// Points per axis of the reference grid (with --write-reference).
+    #[arg(long, default_value_t = 101)]
+    pub grid: usize,
+    /// Only the nominal cases, or only the scenario set's (default: both).
+    #[arg(long, value_enum)]
+    pub only: Option<CasesArg>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Which cases `methods` studies.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum CasesArg {
+    /// The nominal scenario.
+    Nominal,
+    /// The scenario set.
+    Robust,
 }
 
 /// `LO,HI` with LO <= HI checked by the library.

@@ -161,6 +161,10 @@ impl Px4Space {
     }
 }
 
+/// Nelder-Mead's default relative stop ([`TuneOptions::rel_tolerance`]), chosen by the method
+/// study (docs/performance.md, "Which optimiser").
+pub const REL_TOLERANCE: f64 = 1e-5;
+
 /// The optimiser.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -170,6 +174,9 @@ pub enum Method {
     NelderMead,
     /// Particle swarm, polished by Nelder-Mead.
     ParticleSwarm,
+    /// A coarse grid over the box, then Nelder-Mead from its best separate points
+    /// ([`crate::grid_local`]).
+    GridLocal,
 }
 
 impl Method {
@@ -178,6 +185,7 @@ impl Method {
         match self {
             Method::NelderMead => "nelder_mead",
             Method::ParticleSwarm => "particle_swarm",
+            Method::GridLocal => "grid_local",
         }
     }
 }
@@ -188,7 +196,10 @@ impl std::str::FromStr for Method {
         match s.replace('-', "_").as_str() {
             "nelder_mead" | "nm" => Ok(Method::NelderMead),
             "particle_swarm" | "pso" => Ok(Method::ParticleSwarm),
-            _ => Err(format!("unknown method '{s}'; expected nelder_mead or particle_swarm")),
+            "grid_local" => Ok(Method::GridLocal),
+            _ => Err(format!(
+                "unknown method '{s}'; expected grid_local, nelder_mead or particle_swarm"
+            )),
         }
     }
 }
@@ -212,10 +223,17 @@ pub struct TuneOptions {
     pub seed: u64,
     /// Iterations per Nelder-Mead run or of the swarm (1..=100000).
     pub max_iters: u64,
-    /// Nelder-Mead stops when the standard deviation of the simplex's costs is below this.
+    /// Nelder-Mead stops when the standard deviation of the simplex's costs is below this (when
+    /// `rel_tolerance` is 0).
     pub tolerance: f64,
     /// Swarm size (2..=10000).
     pub particles: usize,
+    /// Points per axis of grid_local's coarse grid (2..=101; the grid has this to the power
+    /// of the dimensions).
+    pub design_points: usize,
+    /// When > 0, Nelder-Mead stops when the standard deviation of the simplex's ln(cost) is
+    /// below this (a relative spread of the costs) instead of at `tolerance`.
+    pub rel_tolerance: f64,
 }
 
 impl Default for TuneOptions {
@@ -231,6 +249,8 @@ impl Default for TuneOptions {
             max_iters: 150,
             tolerance: 1e-12,
             particles: 24,
+            design_points: 7,
+            rel_tolerance: REL_TOLERANCE,
         }
     }
 }
@@ -263,6 +283,23 @@ impl TuneOptions {
         if !(2..=10_000).contains(&self.particles) {
             return Err(Error::invalid("particles", self.particles, "must be in [2, 10000]"));
         }
+        if !(2..=101).contains(&self.design_points) {
+            return Err(Error::invalid(
+                "design_points",
+                self.design_points,
+                "must be in [2, 101]",
+            ));
+        }
+        if !(0.0..=0.1).contains(&self.rel_tolerance) {
+            return Err(Error::invalid(
+                "rel_tolerance",
+                self.rel_tolerance,
+                "must be in [0, 0.1] (0: every iteration)",
+            ));
+        }
+        if self.method == Method::GridLocal {
+            crate::grid_local::check_budget(self)?;
+        }
         Ok(())
     }
 
@@ -271,10 +308,12 @@ impl TuneOptions {
         match self.method {
             Method::NelderMead => self.starts as u64,
             Method::ParticleSwarm => 1,
+            Method::GridLocal => crate::grid_local::grid_size(self) as u64 + self.starts as u64,
         }
     }
 
-    fn dims(&self) -> usize {
+    /// The dimensions searched: 2 (Kp, Kd), 3 with Ki.
+    pub(crate) fn dims(&self) -> usize {
         if self.tune_ki {
             3
         } else {
@@ -310,12 +349,12 @@ impl TuneOptions {
 const OVERSHOOT: f64 = 1.02;
 
 /// u (unbounded) -> s in [0, 1].
-fn squash(u: f64) -> f64 {
+pub(crate) fn squash(u: f64) -> f64 {
     (0.5 * (1.0 + OVERSHOOT * u.sin())).clamp(0.0, 1.0)
 }
 
 /// s in [0, 1] -> u (inverse of [`squash`] inside the box).
-fn unsquash(s: f64) -> f64 {
+pub(crate) fn unsquash(s: f64) -> f64 {
     ((2.0 * s.clamp(0.0, 1.0) - 1.0) / OVERSHOOT).asin()
 }
 
@@ -324,6 +363,9 @@ struct Problem<'a> {
     ev: &'a Evaluator,
     opts: &'a TuneOptions,
     unbounded: bool,
+    /// Minimise ln(cost) instead of the cost: the same ordering, so Nelder-Mead (which only
+    /// compares costs) takes the same steps, but its standard-deviation stop becomes relative.
+    log_cost: bool,
 }
 
 impl Problem<'_> {
@@ -341,7 +383,12 @@ impl CostFunction for Problem<'_> {
     type Param = DVector<f64>;
     type Output = f64;
     fn cost(&self, p: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
-        Ok(self.ev.cost(&self.gains(p)))
+        let c = self.ev.cost(&self.gains(p));
+        Ok(if self.log_cost {
+            c.max(f64::MIN_POSITIVE).ln()
+        } else {
+            c
+        })
     }
 }
 
@@ -392,12 +439,9 @@ pub fn latin_hypercube(n: usize, d: usize, rng: &mut StdRng) -> Vec<Vec<f64>> {
     pts
 }
 
+/// One Nelder-Mead run of the multi-start method from box point `s0`: an initial simplex of
+/// steps 0.4 in u, stopped as [`nelder_mead_from`] says.
 fn nelder_mead(ev: &Evaluator, opts: &TuneOptions, s0: &[f64]) -> Result<StartOutcome> {
-    let problem = Problem {
-        ev,
-        opts,
-        unbounded: true,
-    };
     let u0 = DVector::from_iterator(s0.len(), s0.iter().map(|&s| unsquash(s)));
     let mut simplex = vec![u0.clone()];
     for i in 0..s0.len() {
@@ -406,8 +450,29 @@ fn nelder_mead(ev: &Evaluator, opts: &TuneOptions, s0: &[f64]) -> Result<StartOu
         v[i] += if u0[i] > 0.0 { -0.4 } else { 0.4 };
         simplex.push(v);
     }
+    nelder_mead_from(ev, opts, s0, simplex)
+}
+
+/// A Nelder-Mead run (in u) from `simplex`, which starts at box point `s0`. It stops after
+/// `opts.max_iters` iterations, or when the simplex's costs agree: their standard deviation
+/// below `opts.rel_tolerance` relative (of ln cost) when that is > 0, else below the absolute
+/// `opts.tolerance`.
+pub(crate) fn nelder_mead_from(
+    ev: &Evaluator,
+    opts: &TuneOptions,
+    s0: &[f64],
+    simplex: Vec<DVector<f64>>,
+) -> Result<StartOutcome> {
+    let log_cost = opts.rel_tolerance > 0.0;
+    let problem = Problem {
+        ev,
+        opts,
+        unbounded: true,
+        log_cost,
+    };
+    let sd_tolerance = if log_cost { opts.rel_tolerance } else { opts.tolerance };
     let solver = NelderMead::new(simplex)
-        .with_sd_tolerance(opts.tolerance)
+        .with_sd_tolerance(sd_tolerance)
         .map_err(|e| Error::Solver(e.to_string()))?;
     let res = Executor::new(problem, solver)
         .configure(|st| st.max_iters(opts.max_iters))
@@ -418,10 +483,11 @@ fn nelder_mead(ev: &Evaluator, opts: &TuneOptions, s0: &[f64]) -> Result<StartOu
         .get_best_param()
         .ok_or_else(|| Error::Solver("Nelder-Mead returned no point".into()))?;
     let s: Vec<f64> = best.iter().map(|&u| squash(u)).collect();
+    let best_cost = st.get_best_cost();
     Ok(StartOutcome {
         start: opts.gains_at(s0),
         best: opts.gains_at(&s),
-        cost: st.get_best_cost(),
+        cost: if log_cost { best_cost.exp() } else { best_cost },
         iterations: st.get_iter(),
     })
 }
@@ -432,6 +498,7 @@ fn particle_swarm(ev: &Evaluator, opts: &TuneOptions) -> Result<Vec<f64>> {
         ev,
         opts,
         unbounded: false,
+        log_cost: false,
     };
     let bounds = (DVector::zeros(d), DVector::from_element(d, 1.0));
     let solver = ParticleSwarm::new(bounds, opts.particles).with_rng_generator(StdRng::seed_from_u64(opts.seed));
@@ -477,6 +544,7 @@ pub fn tune_ticking(ev: &Evaluator, opts: &TuneOptions, tick: Tick) -> Result<Tu
             tick();
             vec![polished]
         }
+        Method::GridLocal => crate::grid_local::search(ev, opts, tick)?,
     };
     let best = runs
         .iter()
@@ -506,6 +574,18 @@ pub struct GridResult {
     pub points: Vec<Evaluation>,
 }
 
+/// Box coordinates of point `idx` of the n^d grid (Kp-major: the last axis runs fastest),
+/// s = i/(n-1) on each axis.
+pub(crate) fn grid_point(idx: usize, n: usize, d: usize) -> Vec<f64> {
+    let mut s = vec![0.0; d];
+    let mut rest = idx;
+    for j in (0..d).rev() {
+        s[j] = (rest % n) as f64 / (n - 1) as f64;
+        rest /= n;
+    }
+    s
+}
+
 /// Evaluates every point of the n^d grid over the box (s = i/(n-1) on each axis, so the
 /// corners are included), in parallel; the best is chosen by (cost, index).
 pub fn grid_search(ev: &Evaluator, opts: &TuneOptions, n: usize) -> Result<GridResult> {
@@ -523,13 +603,7 @@ pub fn grid_search_ticking(ev: &Evaluator, opts: &TuneOptions, n: usize, tick: T
     let points: Vec<Evaluation> = (0..total)
         .into_par_iter()
         .map(|idx| {
-            let mut s = vec![0.0; d];
-            let mut rest = idx;
-            for j in (0..d).rev() {
-                s[j] = (rest % n) as f64 / (n - 1) as f64;
-                rest /= n;
-            }
-            let e = ev.evaluate(&opts.gains_at(&s));
+            let e = ev.evaluate(&opts.gains_at(&grid_point(idx, n, d)));
             tick();
             e
         })
