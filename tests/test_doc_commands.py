@@ -17,7 +17,7 @@ a command no rule knows fails the test, so nothing shown is skipped.
   profile): the shown flags as shown, only the budget smaller. `bench` is only parsed: whatever
   its `--seconds`, it tunes four profiles and times a tuning on 1 and all threads (minutes),
   and what it measures is the loop the other tests run. `methods` is only parsed too: it runs
-  ten optimiser settings on five profiles (minutes); the reference grids it reads are checked against
+  twelve optimiser settings on five profiles (minutes); the reference grids it reads are checked against
   their scenarios and the default search by autotuner/tests/tune_vs_grid.rs.
 - **scripts/run main ARGS**: the script runs `autotuner tune --robust` with the five profiles and
   `--h-end 0` unless ARGS name them; the test reads that line from scripts/run and runs the same

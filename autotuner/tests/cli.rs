@@ -213,6 +213,29 @@ fn optimiser_budgets_it_cannot_spend_are_refused_with_what_would_do() {
 }
 
 #[test]
+fn the_method_study_refuses_an_unknown_candidate_and_a_reference_of_another_scenario() {
+    let r = run(&["methods", "--reference", "/nonexistent.json", "--candidate", "nope"]);
+    assert_fails(
+        &r,
+        2,
+        "--candidate",
+        &["nope", "nelder_mead 8, stop 1e-5", "grid_local"],
+    );
+    // The landing's reference read for the paper's hover (h_end 0.5).
+    let landing = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/optimum_landing.json");
+    let r = run(&[
+        "methods",
+        "--only",
+        "nominal",
+        "--reference",
+        landing,
+        "--candidate",
+        "grid_local 5x5",
+    ]);
+    assert_fails(&r, 2, "reference", &["another scenario", "--write-reference"]);
+}
+
+#[test]
 fn unknown_profile_lists_the_known_ones() {
     for cmd in ["tune", "simulate", "evaluate"] {
         let r = run(&[cmd, "--backend", "native", "--profile", "nope"]);

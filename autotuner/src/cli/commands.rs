@@ -1006,6 +1006,18 @@ pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
         }
     }
     let base = TuneOptions::default();
+    let mut candidates = method_study::candidates(&base);
+    if !a.candidates.is_empty() {
+        candidates.retain(|c| a.candidates.iter().any(|k| c.label.contains(k.as_str())));
+        if candidates.is_empty() {
+            let known: Vec<String> = method_study::candidates(&base).into_iter().map(|c| c.label).collect();
+            return Err(Failure::Usage(format!(
+                "--candidate {:?} matches none of: {}",
+                a.candidates,
+                known.join("; ")
+            )));
+        }
+    }
     let path = &a.reference;
     if a.write_reference {
         let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
@@ -1018,7 +1030,7 @@ pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
         std::fs::read_to_string(path).map_err(|e| Failure::Usage(format!("--reference {}: {e}", path.display())))?;
     let reference: Reference =
         serde_json::from_str(&text).map_err(|e| Failure::Usage(format!("--reference {}: {e}", path.display())))?;
-    let trials = method_study::study(&cases, &reference, &method_study::candidates(&base), &base).map_err(fail)?;
+    let trials = method_study::study(&cases, &reference, &candidates, &base).map_err(fail)?;
     if a.json {
         println!("{}", json(&trials)?);
     } else {

@@ -609,6 +609,9 @@ pub struct MethodsArgs {
     /// Only the nominal cases, or only the scenario set's (default: both).
     #[arg(long, value_enum)]
     pub only: Option<CasesArg>,
+    /// Run only the candidates whose label contains this (repeatable; default: all).
+    #[arg(long = "candidate")]
+    pub candidates: Vec<String>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

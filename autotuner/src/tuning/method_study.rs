@@ -125,6 +125,16 @@ impl Reference {
     }
 }
 
+/// How a candidate searches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Search {
+    /// [`tune`] with the candidate's options.
+    Tune,
+    /// [`crate::lbfgs_fd`] with the options' starts, seed and iterations, and this difference
+    /// step in box coordinates.
+    LbfgsFd(f64),
+}
+
 /// A method with its settings.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Candidate {
@@ -132,6 +142,8 @@ pub struct Candidate {
     pub label: String,
     /// Its options (the box of the study's).
     pub options: TuneOptions,
+    /// How it searches.
+    pub search: Search,
 }
 
 /// The candidates of the study, on `base`'s box:
@@ -140,9 +152,15 @@ pub struct Candidate {
 ///   them), and 4 starts at the default stop;
 /// - the particle swarm with a small budget (12 particles x 10 generations, then a polish of
 ///   10 iterations);
+/// - L-BFGS on central differences from the same 8 starts, 30 iterations, with difference steps
+///   of 0.01 and 0.03 in box coordinates;
 /// - grid_local at three sizes: 5 x 5 with one local search, 9 x 9 with two, 11 x 11 with four.
 pub fn candidates(base: &TuneOptions) -> Vec<Candidate> {
-    let with = |label: String, o: TuneOptions| Candidate { label, options: o };
+    let with = |label: String, o: TuneOptions| Candidate {
+        label,
+        options: o,
+        search: Search::Tune,
+    };
     let nm = |starts: usize, max_iters: u64, rel: f64| TuneOptions {
         method: Method::NelderMead,
         starts,
@@ -168,6 +186,12 @@ pub fn candidates(base: &TuneOptions) -> Vec<Candidate> {
             ..nm(1, 10, 0.0)
         },
     ));
+    for step in [0.01, 0.03] {
+        out.push(Candidate {
+            search: Search::LbfgsFd(step),
+            ..with(format!("lbfgs_fd 8 x 30, step {step}"), nm(8, 30, 0.0))
+        });
+    }
     for (points, starts) in [(5, 1), (9, 2), (11, 4)] {
         out.push(with(
             format!("grid_local {points}x{points} + {starts} NM, stop {REL_TOLERANCE:e}"),
@@ -218,22 +242,36 @@ pub fn study(
     candidates: &[Candidate],
     base: &TuneOptions,
 ) -> Result<Vec<Trial>> {
+    // Every case's reference first: a mismatch is refused before anything runs.
+    let refs = cases
+        .iter()
+        .map(|c| reference.case(c, base))
+        .collect::<Result<Vec<_>>>()?;
     let mut trials = Vec::new();
-    for c in cases {
-        let r = reference.case(c, base)?;
+    for (c, r) in cases.iter().zip(refs) {
         let first = trials.len();
         for cand in candidates {
             let e0 = c.evaluator.evaluations();
-            let res = tune(&c.evaluator, &cand.options)?;
+            let t0 = std::time::Instant::now();
+            let (cost, gains) = match cand.search {
+                Search::Tune => {
+                    let res = tune(&c.evaluator, &cand.options)?;
+                    (res.evaluation.cost, res.gains)
+                }
+                Search::LbfgsFd(step) => {
+                    let found = crate::lbfgs_fd::search(&c.evaluator, &cand.options, step)?;
+                    (found.cost, found.gains)
+                }
+            };
             trials.push(Trial {
                 method: cand.label.clone(),
                 profile: c.profile,
                 robust: c.robust,
                 runs: c.evaluator.evaluations() - e0,
-                cost: res.evaluation.cost,
-                gains: res.gains,
+                cost,
+                gains,
                 gap: 0.0,
-                wall_time_s: res.wall_time_s,
+                wall_time_s: t0.elapsed().as_secs_f64(),
             });
         }
         let best = trials[first..].iter().map(|t| t.cost).fold(r.best_cost, f64::min);

@@ -2,6 +2,7 @@
 //! -> the optimiser (argmin, multi-start, rayon) -> robust validation and the gain schedule.
 
 pub mod grid_local;
+pub mod lbfgs_fd;
 pub mod method_study;
 pub mod objective;
 pub mod optimum;
