@@ -101,7 +101,7 @@ pub(crate) fn search(ev: &Evaluator, opts: &TuneOptions, tick: Tick) -> Result<V
     if starts.is_empty() {
         return Err(Error::Solver("grid_local: no start".into()));
     }
-    starts
+    let runs = starts
         .par_iter()
         .map(|&idx| {
             let s0 = grid_point(idx, n, d);
@@ -109,7 +109,12 @@ pub(crate) fn search(ev: &Evaluator, opts: &TuneOptions, tick: Tick) -> Result<V
             tick();
             run
         })
-        .collect()
+        .collect();
+    // Fewer separate points than starts: the progress bar still ends full.
+    for _ in starts.len()..opts.starts {
+        tick();
+    }
+    runs
 }
 
 #[cfg(test)]

@@ -363,8 +363,9 @@ struct Problem<'a> {
     ev: &'a Evaluator,
     opts: &'a TuneOptions,
     unbounded: bool,
-    /// Minimise ln(cost) instead of the cost: the same ordering, so Nelder-Mead (which only
-    /// compares costs) takes the same steps, but its standard-deviation stop becomes relative.
+    /// Minimise ln(cost) instead of the cost: the same ordering (unless two costs a few ulps
+    /// apart round to the same logarithm), so Nelder-Mead, which only compares costs, takes the
+    /// same steps, but its standard-deviation stop becomes relative.
     log_cost: bool,
 }
 
