@@ -15,7 +15,9 @@
 
 use crate::error::{Error, Result};
 use crate::objective::Evaluator;
-use crate::tune::{grid_point, grid_search_ticking, nelder_mead_from, unsquash, StartOutcome, Tick, TuneOptions};
+use crate::tune::{
+    grid_indices, grid_point, grid_search_ticking, nelder_mead_from, unsquash, StartOutcome, Tick, TuneOptions,
+};
 use nalgebra::DVector;
 use rayon::prelude::*;
 
@@ -42,17 +44,6 @@ pub(crate) fn check_budget(opts: &TuneOptions) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-/// The grid's indices on each axis of point `idx`.
-fn grid_indices(idx: usize, n: usize, d: usize) -> Vec<usize> {
-    let mut ix = vec![0; d];
-    let mut rest = idx;
-    for j in (0..d).rev() {
-        ix[j] = rest % n;
-        rest /= n;
-    }
-    ix
 }
 
 /// The indices of the starts: the best points by (cost, index), each more than one grid step
@@ -139,12 +130,18 @@ mod tests {
     }
 
     #[test]
-    fn grid_indices_invert_grid_points() {
-        for idx in 0..27 {
-            let ix = grid_indices(idx, 3, 3);
-            let s = grid_point(idx, 3, 3);
-            for (i, x) in ix.iter().zip(&s) {
-                assert_eq!(*i as f64 / 2.0, *x);
+    fn grid_points_run_kp_major_with_the_corners_included() {
+        let mut idx = 0;
+        for a in 0..3 {
+            for b in 0..3 {
+                for c in 0..3 {
+                    assert_eq!(grid_indices(idx, 3, 3), vec![a, b, c]);
+                    assert_eq!(
+                        grid_point(idx, 3, 3),
+                        vec![a as f64 / 2.0, b as f64 / 2.0, c as f64 / 2.0]
+                    );
+                    idx += 1;
+                }
             }
         }
     }

@@ -575,16 +575,24 @@ pub struct GridResult {
     pub points: Vec<Evaluation>,
 }
 
-/// Box coordinates of point `idx` of the n^d grid (Kp-major: the last axis runs fastest),
-/// s = i/(n-1) on each axis.
-pub(crate) fn grid_point(idx: usize, n: usize, d: usize) -> Vec<f64> {
-    let mut s = vec![0.0; d];
+/// The indices on each axis of point `idx` of the n^d grid (Kp-major: the last axis runs
+/// fastest).
+pub(crate) fn grid_indices(idx: usize, n: usize, d: usize) -> Vec<usize> {
+    let mut ix = vec![0; d];
     let mut rest = idx;
     for j in (0..d).rev() {
-        s[j] = (rest % n) as f64 / (n - 1) as f64;
+        ix[j] = rest % n;
         rest /= n;
     }
-    s
+    ix
+}
+
+/// Box coordinates of point `idx` of the n^d grid, s = i/(n-1) on each axis.
+pub(crate) fn grid_point(idx: usize, n: usize, d: usize) -> Vec<f64> {
+    grid_indices(idx, n, d)
+        .into_iter()
+        .map(|i| i as f64 / (n - 1) as f64)
+        .collect()
 }
 
 /// Evaluates every point of the n^d grid over the box (s = i/(n-1) on each axis, so the
