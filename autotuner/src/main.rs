@@ -122,6 +122,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Command::Evaluate(a) => commands::evaluate(a)?,
         Command::Bench(a) => commands::bench(a)?,
         Command::Methods(a) => commands::methods(a)?,
+        Command::PlantWorker(a) => autotuner::fmu::isolated::serve(&a.fmu, &a.socket)
+            .map_err(|m| Failure::Run(format!("plant worker: {m}")))?,
         Command::Bundle(a) => {
             let workspace = a.workspace.unwrap_or_else(bundle::default_workspace);
             for path in bundle::bundle(&workspace).map_err(Failure::Run)? {

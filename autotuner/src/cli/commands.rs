@@ -9,6 +9,7 @@ use crate::cli::{
 use crate::Failure;
 use autotuner::error::Error;
 use autotuner::export::{self, GainTable};
+use autotuner::fmu::isolated::{self, Isolation};
 use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
 use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
 use autotuner::robust;
@@ -155,7 +156,7 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
             if let Some(p) = &a.plant_fmu {
                 paths.plant = p.clone();
             }
-            let set = FmuSet::load(&paths).map_err(|e| match (&a.plant_fmu, e.part) {
+            let set = FmuSet::load_isolated(&paths, isolation(a)?).map_err(|e| match (&a.plant_fmu, e.part) {
                 (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
                 _ => {
                     let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
@@ -172,6 +173,30 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
                 }
             }
             Ok(BackendSpec::Fmu(set))
+        }
+    }
+}
+
+/// How the plant runs from the flags: in workers with --plant-fmu (unless --in-process) or
+/// --isolate, calls bounded by --fmu-timeout (which needs an isolated plant).
+fn isolation(a: &BackendArgs) -> Result<Option<Isolation>, Failure> {
+    let isolate = a.isolate || (a.plant_fmu.is_some() && !a.in_process);
+    match (isolate, a.fmu_timeout) {
+        (false, Some(t)) => Err(Failure::Usage(format!(
+            "--fmu-timeout {t} needs an isolated plant (--plant-fmu without --in-process, or --isolate)"
+        ))),
+        (false, None) => Ok(None),
+        (true, t) => {
+            let mut iso = Isolation::this_program().map_err(|e| Failure::Run(e.to_string()))?;
+            if let Some(t) = t {
+                iso = Isolation::new(iso.worker, t).map_err(|_| {
+                    Failure::Usage(format!(
+                        "--fmu-timeout = {t} is out of range: must be finite and in (0, {}] s",
+                        isolated::MAX_TIMEOUT_S
+                    ))
+                })?;
+            }
+            Ok(Some(iso))
         }
     }
 }
@@ -460,6 +485,19 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             eprintln!("note: {}: {note}", r.profile);
         }
     }
+    report_worker_failures(&backend);
+    let failed: Vec<String> = table
+        .profiles
+        .iter()
+        .filter_map(|r| r.evaluation.error.as_ref().map(|e| format!("{}: {e}", r.profile)))
+        .collect();
+    if !failed.is_empty() {
+        return Err(Failure::Run(format!(
+            "every run of the tuned gains failed, so they are no result{}: {}",
+            if a.out.is_some() { " (nothing written)" } else { "" },
+            failed.join("; ")
+        )));
+    }
     if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
         // gains_parrot.m: the gains of the Simulink Parrot model's own loop (hover feedforward,
         // derivative on the measurement, the reference as given), tuned in it (robustly with
@@ -585,6 +623,7 @@ pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
         schedules.push(autotuner::schedule::build(&base, k, &grid, &opts, &make).map_err(fail)?);
     }
     print!("{}", autotuner::schedule::format_report(&schedules));
+    report_worker_failures(&backend);
     if let Some(dir) = &a.out {
         let tool = format!("autotuner {}", env!("CARGO_PKG_VERSION"));
         let doc = serde_json::json!({
@@ -829,6 +868,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
         };
         out.push((kind, ev.evaluate(&gains), validation));
     }
+    report_worker_failures(&backend);
     if a.json {
         let v: Vec<_> = out
             .iter()
@@ -846,6 +886,21 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// How many runs the plant's worker processes lost, if any (each was reported when it
+/// happened).
+fn report_worker_failures(backend: &BackendSpec) {
+    if let BackendSpec::Fmu(set) = backend {
+        let n = set.worker_failures();
+        if n > 0 {
+            eprintln!(
+                "warning: {n} run{} failed in the plant's worker processes (each reported above) and {} scored as failed",
+                if n == 1 { "" } else { "s" },
+                if n == 1 { "was" } else { "were" }
+            );
+        }
+    }
 }
 
 /// `bench`.

@@ -59,6 +59,21 @@ pub enum Command {
     /// best cost of an exhaustive fine grid (native loop): closed-loop runs spent and the gap
     /// to the best known (docs/performance.md, "Which optimiser").
     Methods(MethodsArgs),
+    /// Serves one plant FMU to a tuner over a socket (started by the tuner for an isolated
+    /// plant: --plant-fmu, --isolate; not for use by hand).
+    #[command(hide = true)]
+    PlantWorker(PlantWorkerArgs),
+}
+
+/// Arguments of the hidden `plant-worker`.
+#[derive(Debug, clap::Args)]
+pub struct PlantWorkerArgs {
+    /// The plant FMU.
+    #[arg(long)]
+    pub fmu: std::path::PathBuf,
+    /// The tuner's socket.
+    #[arg(long)]
+    pub socket: std::path::PathBuf,
 }
 
 /// Where the closed loop runs.
@@ -101,6 +116,19 @@ pub struct BackendArgs {
     /// (docs/guide.md, "Bring your own plant"). The other FMUs still come from --fmu-dir or the bundle.
     #[arg(long, value_name = "FILE")]
     pub plant_fmu: Option<std::path::PathBuf>,
+    /// Run the plant in worker processes (one per thread), so that a crash or a hang in it
+    /// fails one run, reported, instead of the tuner: the default with --plant-fmu.
+    #[arg(long, conflicts_with = "in_process")]
+    pub isolate: bool,
+    /// Run the plant in this process (the default for the bundle's QuadrotorPlant; with
+    /// --plant-fmu, a crash in the plant then ends the tuner).
+    #[arg(long)]
+    pub in_process: bool,
+    /// The longest one call to an isolated plant may take \[s\] (one controller period's
+    /// set, step and get count as one call): a worker that does not answer is killed and the
+    /// run scored as failed.
+    #[arg(long, value_name = "SECONDS")]
+    pub fmu_timeout: Option<f64>,
 }
 
 /// The experiment (Section 9): hover at h_start, descend along the profile from t_start.

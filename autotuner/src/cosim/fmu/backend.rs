@@ -7,7 +7,8 @@ use super::contract::reference::ReferenceVars;
 use super::contract::sensing::SensingVars;
 use super::contract::Var;
 use super::description::{Description, VarKind};
-use super::instance::Instance;
+use super::instance::{Calls, Instance};
+use super::isolated::Remote;
 use super::loader::FmuSet;
 use crate::error::Result;
 use crate::scenario::{GuidanceMode, Scenario};
@@ -23,7 +24,8 @@ use std::sync::atomic::Ordering;
 pub struct FmuBackend {
     /// The imported FMUs (their descriptions name the variables the start values set).
     set: FmuSet,
-    plant: Instance,
+    /// In this process, or a [`Remote`] in a worker process ([`FmuSet::load_isolated`]).
+    plant: Box<dyn Calls>,
     reference: Instance,
     sensing: Instance,
     controller: Instance,
@@ -42,7 +44,7 @@ pub struct FmuBackend {
 impl fmt::Debug for FmuBackend {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("FmuBackend")
-            .field("plant", &self.plant.label)
+            .field("plant", &self.plant.label())
             .field("reference", &self.reference.label)
             .field("sensing", &self.sensing.label)
             .field("controller", &self.controller.label)
@@ -58,10 +60,19 @@ impl FmuBackend {
         self.plant.get_reals(&[], &mut [])
     }
 
-    /// Instantiates the FMUs of `set` (co-simulation, logging off).
+    /// Instantiates the FMUs of `set` (co-simulation, logging off); an isolated plant in a new
+    /// worker process.
     pub fn new(set: &FmuSet) -> Result<Self> {
         let s = &set.0;
-        let plant = s.plant.instantiate("plant")?;
+        let plant: Box<dyn Calls> = match &s.isolation {
+            Some(iso) => Box::new(Remote::start(
+                iso,
+                &s.plant.path,
+                s.plant.label(),
+                std::sync::Arc::clone(&s.worker_failures),
+            )?),
+            None => Box::new(s.plant.instantiate("plant")?),
+        };
         let reference = s.reference.instantiate("reference")?;
         let sensing = s.sensing.instantiate("sensing")?;
         let controller = s.controller.instantiate("controller")?;
@@ -105,7 +116,7 @@ impl FmuBackend {
     /// initialisation, the rest every period). A name the FMU lacks is skipped: the contract
     /// check at load requires what the loop needs, and [`VehicleVars::check`](super::contract::vehicle::VehicleVars::check) refuses a run
     /// that needs a vehicle parameter the plant does not have.
-    fn apply(inst: &mut Instance, desc: &Description, list: &[Assignment], inputs: &[&str]) -> Result<()> {
+    fn apply(inst: &mut dyn Calls, desc: &Description, list: &[Assignment], inputs: &[&str]) -> Result<()> {
         for &(name, value) in list {
             let Some(d) = desc.variables.get(name) else { continue };
             if d.causality == "input" && !inputs.contains(&name) {
@@ -152,6 +163,21 @@ impl FmuBackend {
         })
     }
 
+    /// The error of a step after which the plant's z, vz or az is NaN or infinite: the plant's,
+    /// named with the call, rather than the next FMU's that would be fed the value.
+    #[cold]
+    fn not_finite(&self, t: f64, h: f64, x: [f64; REQUIRED_OUTPUTS]) -> crate::error::Error {
+        let (name, v) = ["z", "vz", "az"]
+            .into_iter()
+            .zip(x)
+            .find(|(_, v)| !v.is_finite())
+            .unwrap_or(("z", x[0]));
+        crate::error::Error::Fmu {
+            fmu: self.plant.label().to_string(),
+            message: format!("do step t = {t} s, h = {h} s: the output {name} = {v} is not finite"),
+        }
+    }
+
     fn read_reference(&mut self) -> Result<Reference> {
         let mut x = [0.0; 3];
         self.reference.get_reals(&self.rv.reals, &mut x)?;
@@ -180,10 +206,11 @@ impl Backend for FmuBackend {
         }
         self.used = true;
         let st = crate::starts::starts(s, gains, seed)?;
-        self.pv.vehicle.check(&self.plant.label, &s.plant_vehicle())?;
+        self.pv.vehicle.check(self.plant.label(), &s.plant_vehicle())?;
+        self.plant.begin_run(&|| describe_run(s, gains, seed));
         let set = &self.set.0;
         // The plant holds the controller's command at t = 0, the hover thrust, over the first step.
-        Self::apply(&mut self.plant, &set.plant.desc, &st.plant, &["thrust_cmd"])?;
+        Self::apply(&mut *self.plant, &set.plant.desc, &st.plant, &["thrust_cmd"])?;
         Self::apply(&mut self.reference, &set.reference.desc, &st.reference, &[])?;
         // The land detector's accelerometer filter starts from the plant's acceleration at t = 0.
         Self::apply(&mut self.controller, &set.controller.desc, &st.controller, &["az_meas"])?;
@@ -230,6 +257,9 @@ impl Backend for FmuBackend {
         self.plant.do_step(t, h)?;
         let mut x = [0.0; REQUIRED_OUTPUTS];
         self.plant.get_reals(&self.pv.reals[..REQUIRED_OUTPUTS], &mut x)?;
+        if !(x[0].is_finite() && x[1].is_finite() && x[2].is_finite()) {
+            return Err(self.not_finite(t, h, x));
+        }
         Ok(Kinematics {
             z: x[0],
             vz: x[1],
@@ -276,4 +306,15 @@ impl Backend for FmuBackend {
         // -1 until the landing is declared.
         Ok((at[0] >= 0.0).then_some(at[0]))
     }
+}
+
+/// The run a plant worker's calls belong to, for the report of its failure: profile, descent,
+/// the plant vehicle's drawn parameters, noise seed and gains.
+fn describe_run(s: &Scenario, gains: &Gains, seed: u64) -> String {
+    let v = s.plant_vehicle();
+    format!(
+        "profile {} from {} m to {} m, plant m = {} kg, omega_max = {} rad/s, tau_motor = {} s, \
+         noise seed {seed}, gains Kp = {}, Kd = {}, Ki = {}",
+        s.profile, s.h_start, s.h_end, v.mass, v.omega_max, v.tau_motor, gains.kp, gains.kd, gains.ki
+    )
 }

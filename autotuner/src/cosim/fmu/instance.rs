@@ -1,10 +1,32 @@
-//! One FMU instance of either FMI version: the get, set and step calls the loop makes, each
-//! error naming the FMU, the call and the variable.
+//! One FMU instance of either FMI version: the get, set and step calls the loop makes
+//! ([`Calls`], which an isolated plant's proxy implements too), each error naming the FMU, the
+//! call and the variable.
 
 use super::contract::Var;
 use crate::error::{Error, Result};
 use fmi::traits::FmiInstance;
 use std::fmt;
+
+/// The calls the loop makes on an FMU instance: in this process ([`Instance`]) or in a plant
+/// worker ([`super::isolated::Remote`]). Errors are [`Error::Fmu`] naming the FMU and the call.
+pub(super) trait Calls {
+    /// The FMU, for messages: model name and archive.
+    fn label(&self) -> &str;
+    fn set_real(&mut self, var: Var, value: f64) -> Result<()>;
+    fn set_int(&mut self, var: Var, value: i32) -> Result<()>;
+    fn set_bool(&mut self, var: Var, value: bool) -> Result<()>;
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<()>;
+    /// `out.len()` values for `vrs`.
+    fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()>;
+    fn get_bool(&mut self, var: Var) -> Result<bool>;
+    fn reset(&mut self) -> Result<()>;
+    /// Enters and exits initialisation mode (start time 0, stop time `stop`).
+    fn initialize(&mut self, stop: Option<f64>) -> Result<()>;
+    fn do_step(&mut self, t: f64, h: f64) -> Result<()>;
+    /// Names the run the next calls belong to (scenario, noise seed, gains), for the report of
+    /// a worker that dies or hangs in one of them. In-process calls need no such report.
+    fn begin_run(&mut self, _run: &dyn Fn() -> String) {}
+}
 
 /// The instance of an FMI 2.0 or an FMI 3.0 archive.
 pub(super) enum Inner {
@@ -12,7 +34,7 @@ pub(super) enum Inner {
     V3(Box<fmi::fmi3::instance::InstanceCS>),
 }
 
-/// One FMU instance of either version, with errors that name it.
+/// One FMU instance of either version, in this process, with errors that name it.
 pub(super) struct Instance {
     pub(super) inner: Inner,
     pub(super) label: String,
@@ -27,46 +49,85 @@ impl Instance {
         }
     }
 
+    /// Sets one real by value reference; `name` is for the error message.
     #[inline]
-    pub(super) fn set_real(&mut self, var: Var, value: f64) -> Result<()> {
+    pub(super) fn set_real_named(&mut self, vr: u32, name: &str, value: f64) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
         let r = match &mut self.inner {
-            Inner::V2(i) => i.set_real(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
-            Inner::V3(i) => i.set_float64(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
+            Inner::V2(i) => i.set_real(&[vr], &[value]).map(drop).map_err(|e| e.to_string()),
+            Inner::V3(i) => i.set_float64(&[vr], &[value]).map(drop).map_err(|e| e.to_string()),
         };
-        r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
+        r.map_err(|e| self.fail(&format!("set {name} (vr {vr}) = {value}"), e))
     }
 
-    pub(super) fn set_int(&mut self, var: Var, value: i32) -> Result<()> {
+    /// Sets one integer (an Int64 enumeration on FMI 3.0 when `enumeration`).
+    pub(super) fn set_int_named(&mut self, vr: u32, name: &str, enumeration: bool, value: i32) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
         let r = match &mut self.inner {
-            Inner::V2(i) => i.set_integer(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
-            Inner::V3(i) if var.enumeration => i
-                .set_int64(&[var.vr], &[i64::from(value)])
+            Inner::V2(i) => i.set_integer(&[vr], &[value]).map(drop).map_err(|e| e.to_string()),
+            Inner::V3(i) if enumeration => i
+                .set_int64(&[vr], &[i64::from(value)])
                 .map(drop)
                 .map_err(|e| e.to_string()),
-            Inner::V3(i) => i.set_int32(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
+            Inner::V3(i) => i.set_int32(&[vr], &[value]).map(drop).map_err(|e| e.to_string()),
         };
-        r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
+        r.map_err(|e| self.fail(&format!("set {name} (vr {vr}) = {value}"), e))
     }
 
-    pub(super) fn set_bool(&mut self, var: Var, value: bool) -> Result<()> {
+    pub(super) fn set_bool_named(&mut self, vr: u32, name: &str, value: bool) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
         let r = match &mut self.inner {
             Inner::V2(i) => i
-                .set_boolean(&[var.vr], &[i32::from(value)])
+                .set_boolean(&[vr], &[i32::from(value)])
                 .map(drop)
                 .map_err(|e| e.to_string()),
-            Inner::V3(i) => i.set_boolean(&[var.vr], &[value]).map(drop).map_err(|e| e.to_string()),
+            Inner::V3(i) => i.set_boolean(&[vr], &[value]).map(drop).map_err(|e| e.to_string()),
         };
-        r.map_err(|e| self.fail(&format!("set {} (vr {}) = {value}", var.name, var.vr), e))
+        r.map_err(|e| self.fail(&format!("set {name} (vr {vr}) = {value}"), e))
+    }
+
+    pub(super) fn get_bool_named(&mut self, vr: u32, name: &str) -> Result<bool> {
+        use fmi::fmi2::instance::Common as _;
+        use fmi::fmi3::GetSet as _;
+        let r = match &mut self.inner {
+            Inner::V2(i) => {
+                let mut b = [0];
+                i.get_boolean(&[vr], &mut b)
+                    .map(|_| b[0] != 0)
+                    .map_err(|e| e.to_string())
+            }
+            Inner::V3(i) => {
+                let mut b = [false];
+                i.get_boolean(&[vr], &mut b).map(|_| b[0]).map_err(|e| e.to_string())
+            }
+        };
+        r.map_err(|e| self.fail(&format!("get {name} (vr {vr})"), e))
+    }
+}
+
+impl Calls for Instance {
+    fn label(&self) -> &str {
+        &self.label
     }
 
     #[inline]
-    pub(super) fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
+    fn set_real(&mut self, var: Var, value: f64) -> Result<()> {
+        self.set_real_named(var.vr, var.name, value)
+    }
+
+    fn set_int(&mut self, var: Var, value: i32) -> Result<()> {
+        self.set_int_named(var.vr, var.name, var.enumeration, value)
+    }
+
+    fn set_bool(&mut self, var: Var, value: bool) -> Result<()> {
+        self.set_bool_named(var.vr, var.name, value)
+    }
+
+    #[inline]
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
         let r = match &mut self.inner {
@@ -77,7 +138,7 @@ impl Instance {
     }
 
     #[inline]
-    pub(super) fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
+    fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<()> {
         use fmi::fmi2::instance::Common as _;
         use fmi::fmi3::GetSet as _;
         let r = match &mut self.inner {
@@ -87,27 +148,11 @@ impl Instance {
         r.map_err(|e| self.fail(&format!("get value references {vrs:?}"), e))
     }
 
-    pub(super) fn get_bool(&mut self, var: Var) -> Result<bool> {
-        use fmi::fmi2::instance::Common as _;
-        use fmi::fmi3::GetSet as _;
-        let r = match &mut self.inner {
-            Inner::V2(i) => {
-                let mut b = [0];
-                i.get_boolean(&[var.vr], &mut b)
-                    .map(|_| b[0] != 0)
-                    .map_err(|e| e.to_string())
-            }
-            Inner::V3(i) => {
-                let mut b = [false];
-                i.get_boolean(&[var.vr], &mut b)
-                    .map(|_| b[0])
-                    .map_err(|e| e.to_string())
-            }
-        };
-        r.map_err(|e| self.fail(&format!("get {} (vr {})", var.name, var.vr), e))
+    fn get_bool(&mut self, var: Var) -> Result<bool> {
+        self.get_bool_named(var.vr, var.name)
     }
 
-    pub(super) fn reset(&mut self) -> Result<()> {
+    fn reset(&mut self) -> Result<()> {
         let r = match &mut self.inner {
             Inner::V2(i) => FmiInstance::reset(&mut **i).map(drop).map_err(|e| e.to_string()),
             Inner::V3(i) => FmiInstance::reset(&mut **i).map(drop).map_err(|e| e.to_string()),
@@ -115,7 +160,7 @@ impl Instance {
         r.map_err(|e| self.fail("reset", e))
     }
 
-    pub(super) fn initialize(&mut self, stop: Option<f64>) -> Result<()> {
+    fn initialize(&mut self, stop: Option<f64>) -> Result<()> {
         let r = match &mut self.inner {
             Inner::V2(i) => FmiInstance::enter_initialization_mode(&mut **i, None, 0.0, stop)
                 .map(drop)
@@ -137,7 +182,7 @@ impl Instance {
     }
 
     #[inline]
-    pub(super) fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
+    fn do_step(&mut self, t: f64, h: f64) -> Result<()> {
         let r = match &mut self.inner {
             Inner::V2(i) => {
                 use fmi::fmi2::instance::CoSimulation as _;

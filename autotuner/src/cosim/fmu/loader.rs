@@ -7,6 +7,7 @@ use super::contract::reference::ReferenceVars;
 use super::contract::sensing::SensingVars;
 use super::description::{parse_description, Description};
 use super::instance::{Inner, Instance};
+use super::isolated::{Isolation, Remote};
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::sim::{BackendInfo, FmuInfo};
@@ -37,13 +38,13 @@ enum Import {
 
 /// One imported FMU: the extracted archive and its checked description.
 pub(super) struct Model {
-    path: PathBuf,
+    pub(super) path: PathBuf,
     import: Import,
     pub(super) desc: Description,
 }
 
 impl Model {
-    fn load(path: &Path) -> Result<Self> {
+    pub(super) fn load(path: &Path) -> Result<Self> {
         let shown = path.display().to_string();
         let fail = |m: String| Error::Fmu {
             fmu: shown.clone(),
@@ -82,7 +83,8 @@ impl Model {
         })
     }
 
-    fn label(&self) -> String {
+    /// The FMU in messages: model name and archive.
+    pub(super) fn label(&self) -> String {
         format!("{} ({})", self.desc.model_name, self.path.display())
     }
 
@@ -137,6 +139,10 @@ pub(super) struct SetInner {
     /// What the plant lacks of the contract and what follows ([`PlantVars::map`]).
     plant_notes: Vec<String>,
     pub(super) instantiations: AtomicU64,
+    /// Whether the plant runs in worker processes, and how.
+    pub(super) isolation: Option<Isolation>,
+    /// Runs whose plant worker died or hung.
+    pub(super) worker_failures: Arc<AtomicU64>,
 }
 
 /// The four imported FMUs with their checked variable maps. Cheap to clone, `Send + Sync`.
@@ -212,8 +218,17 @@ impl From<LoadError> for Error {
 impl FmuSet {
     /// Imports the four archives, checks their variables (the plant against the plant contract,
     /// docs/guide.md, "Bring your own plant") and instantiates each once, so that a missing or broken binary is
-    /// refused here rather than by every run. The FMI versions may differ.
+    /// refused here rather than by every run. The FMI versions may differ. Every FMU runs in
+    /// this process ([`FmuSet::load_isolated`] runs the plant in workers).
     pub fn load(paths: &FmuPaths) -> std::result::Result<Self, LoadError> {
+        Self::load_isolated(paths, None)
+    }
+
+    /// As [`FmuSet::load`], with the plant in worker processes when `isolation` is given
+    /// (`crate::cosim::fmu::isolated`): this process then never loads the plant's binary, and
+    /// the probe instantiation starts one worker (so a worker program or a plant that cannot
+    /// start is refused here).
+    pub fn load_isolated(paths: &FmuPaths, isolation: Option<Isolation>) -> std::result::Result<Self, LoadError> {
         let on = |part| move |error| LoadError { part, error };
         let p = Model::load(&paths.plant).map_err(on(Part::Plant))?;
         let (plant_vars, plant_notes) = PlantVars::map(&p.desc, &p.label()).map_err(on(Part::Plant))?;
@@ -223,12 +238,14 @@ impl FmuSet {
         let sensing_vars = SensingVars::map(&s.desc, &s.label()).map_err(on(Part::Sensing))?;
         let c = Model::load(&paths.controller).map_err(on(Part::Controller))?;
         let controller_vars = ControllerVars::map(&c.desc, &c.label()).map_err(on(Part::Controller))?;
-        for (part, model) in [
-            (Part::Plant, &p),
-            (Part::Reference, &r),
-            (Part::Sensing, &s),
-            (Part::Controller, &c),
-        ] {
+        let worker_failures = Arc::new(AtomicU64::new(0));
+        match &isolation {
+            Some(iso) => {
+                drop(Remote::start(iso, &p.path, p.label(), Arc::clone(&worker_failures)).map_err(on(Part::Plant))?)
+            }
+            None => drop(p.instantiate("probe").map_err(on(Part::Plant))?),
+        }
+        for (part, model) in [(Part::Reference, &r), (Part::Sensing, &s), (Part::Controller, &c)] {
             model.instantiate("probe").map_err(on(part))?;
         }
         Ok(FmuSet(Arc::new(SetInner {
@@ -242,6 +259,8 @@ impl FmuSet {
             controller_vars,
             plant_notes,
             instantiations: AtomicU64::new(0),
+            isolation,
+            worker_failures,
         })))
     }
 
@@ -294,6 +313,17 @@ impl FmuSet {
             kind: "fmu".into(),
             fmus: self.info(),
         }
+    }
+
+    /// How the plant runs in worker processes (`None`: in this process).
+    pub fn isolation(&self) -> Option<&Isolation> {
+        self.0.isolation.as_ref()
+    }
+
+    /// Runs so far whose plant worker died, hung past the timeout or answered garbage (each
+    /// scored as failed, and reported on stderr when it happened).
+    pub fn worker_failures(&self) -> u64 {
+        self.0.worker_failures.load(Ordering::Relaxed)
     }
 
     /// Instance sets created so far (one per thread that evaluated, plus explicit backends).

@@ -24,12 +24,14 @@
 //!   [`LoadError`]);
 //! - `instance`: one FMU instance of either FMI version, its get/set/step calls;
 //! - `backend`: [`FmuBackend`], one instance of each FMU driven as a [`crate::sim::Backend`];
-//! - `pool`: the per-thread backends ([`with_thread_backend`]).
+//! - `pool`: the per-thread backends ([`with_thread_backend`]);
+//! - `isolated`: a plant in worker processes ([`isolated::Isolation`], [`FmuSet::load_isolated`]).
 
 mod backend;
 mod contract;
 mod description;
 mod instance;
+pub mod isolated;
 mod loader;
 mod pool;
 

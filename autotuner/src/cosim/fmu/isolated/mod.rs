@@ -1,0 +1,68 @@
+//! Out-of-process plants: a plant FMU the tuner did not write runs in worker processes, so
+//! that a crash or a hang in it fails one run instead of taking the tuner down.
+//!
+//! Each thread that evaluates gets one worker (the same per-thread pool as in-process
+//! instances, [`super::with_thread_backend`]), so a Python plant runs on as many interpreters
+//! as there are threads. The worker is the tuner's own binary (`autotuner plant-worker`, see
+//! [`serve`]); it talks to its [`Remote`] over a Unix socket in the format of `wire`. The
+//! other three FMUs, ours, stay in-process.
+//!
+//! - `wire`: the frames, and why a period is one round trip;
+//! - `serve`: the worker process's loop;
+//! - `remote`: the tuner's proxy of the plant instance: timeouts, crashes, reports.
+
+mod remote;
+mod serve;
+mod wire;
+
+pub use remote::Remote;
+pub use serve::serve;
+
+use crate::error::{Error, Result};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The default bound on one call to an isolated plant \[s\] (`--fmu-timeout`): a 5 ms step
+/// of any plant worth tuning returns in well under a millisecond, and a pythonfmu plant's
+/// slowest call, its initialisation, in about 10 ms here.
+pub const DEFAULT_TIMEOUT_S: f64 = 10.0;
+/// The largest timeout accepted \[s\]: one day.
+pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+
+/// How an isolated plant runs: which program serves it and how long one call may take.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Isolation {
+    /// The worker program: the autotuner binary, started as `WORKER plant-worker --fmu FILE
+    /// --socket PATH`.
+    pub worker: PathBuf,
+    /// The longest one call (or one batch of calls: a controller period) may take before the
+    /// worker is killed and the run scored as failed.
+    pub timeout: Duration,
+}
+
+impl Isolation {
+    /// Workers started from `worker`, calls bounded by `timeout_s` seconds (finite, in
+    /// (0, [`MAX_TIMEOUT_S`]]; the error names `fmu_timeout`).
+    pub fn new(worker: impl Into<PathBuf>, timeout_s: f64) -> Result<Self> {
+        if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= MAX_TIMEOUT_S) {
+            return Err(Error::invalid(
+                "fmu_timeout",
+                timeout_s,
+                format!("must be finite and in (0, {MAX_TIMEOUT_S}] s"),
+            ));
+        }
+        Ok(Isolation {
+            worker: worker.into(),
+            timeout: Duration::from_secs_f64(timeout_s),
+        })
+    }
+
+    /// Workers started from this program (the `autotuner` binary), with the default timeout.
+    pub fn this_program() -> Result<Self> {
+        let exe = std::env::current_exe().map_err(|e| Error::Fmu {
+            fmu: "plant worker".into(),
+            message: format!("cannot find this program to start workers from: {e}"),
+        })?;
+        Self::new(exe, DEFAULT_TIMEOUT_S)
+    }
+}
