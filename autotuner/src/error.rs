@@ -57,6 +57,9 @@ pub enum Error {
     /// A plot could not be drawn or encoded.
     #[error("plot: {0}")]
     Plot(String),
+    /// The run was refused because a stop was requested ([`crate::stop::Stop`], Ctrl-C).
+    #[error("stopped (a stop was requested)")]
+    Stopped,
 }
 
 /// Result with [`Error`].

@@ -20,5 +20,5 @@ pub use cosim::{bench, bundle, fmu, sim, starts};
 pub use export::{plot, ssp};
 pub use tables::{beta_table, energy, table1, traces};
 pub use tuning::{
-    grid_local, lbfgs_fd, method_study, objective, optimum, robust, scenario, scenario_set, schedule, tune,
+    grid_local, lbfgs_fd, method_study, objective, optimum, robust, scenario, scenario_set, schedule, stop, tune,
 };

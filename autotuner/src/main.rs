@@ -16,6 +16,8 @@ pub(crate) enum Failure {
     Usage(String),
     /// The work failed (exit 1).
     Run(String),
+    /// The user stopped the work (Ctrl-C) and what was done is kept (exit 130, as for SIGINT).
+    Stopped(String),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +31,10 @@ fn main() -> ExitCode {
         Err(Failure::Run(m)) => {
             eprintln!("error: {m}");
             ExitCode::from(1)
+        }
+        Err(Failure::Stopped(m)) => {
+            eprintln!("stopped: {m}");
+            ExitCode::from(130)
         }
     }
 }

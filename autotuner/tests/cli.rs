@@ -1428,3 +1428,27 @@ fn gains_parrot_m_is_tuned_in_the_parrot_loop_and_flies_its_cost_there() {
         "gains.h states its own loop"
     );
 }
+
+#[test]
+fn isolation_flags_are_checked_before_any_work() {
+    for t in ["0", "-1", "NaN", "inf", "86401"] {
+        let flag = format!("--fmu-timeout={t}");
+        let r = run(&["evaluate", "--isolate", &flag, "--fmu-dir", "/nonexistent"]);
+        assert_fails(&r, 2, "--fmu-timeout", &["(0, 86400] s"]);
+    }
+    let r = run(&["evaluate", "--fmu-timeout", "5", "--fmu-dir", "/nonexistent"]);
+    assert_fails(&r, 2, "--fmu-timeout", &["needs an isolated plant"]);
+    let r = run(&[
+        "evaluate",
+        "--plant-fmu",
+        "/nonexistent.fmu",
+        "--in-process",
+        "--fmu-timeout",
+        "5",
+    ]);
+    assert_fails(&r, 2, "--fmu-timeout", &["needs an isolated plant"]);
+    let r = run(&["evaluate", "--isolate", "--in-process"]);
+    assert_fails(&r, 2, "--in-process", &["cannot be used with"]);
+    let r = run(&["evaluate", "--backend", "native", "--isolate"]);
+    assert_fails(&r, 2, "--isolate", &["need --backend fmu"]);
+}

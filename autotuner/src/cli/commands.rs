@@ -16,6 +16,7 @@ use autotuner::robust;
 use autotuner::scenario::{GuidanceMode, InitialInputs, LoopStructure, Scenario};
 use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
 use autotuner::sim::{Metrics, NativeBackend};
+use autotuner::stop::Stop;
 use autotuner::tune::{self, Bounds, Interval, Tick, TuneOptions};
 use autotuner::{bench, bundle, plot, ssp};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -145,9 +146,13 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
                 "--plant-fmu {} needs --backend fmu (the native backend flies landing's plant)",
                 p.display()
             ))),
+            None if a.isolate || a.fmu_timeout.is_some() => Err(Failure::Usage(
+                "--isolate and --fmu-timeout need --backend fmu (the native backend has no FMU to isolate)".into(),
+            )),
             None => Ok(BackendSpec::Native),
         },
         BackendArg::Fmu => {
+            let isolation = isolation(a)?;
             let (dir, given) = match &a.fmu_dir {
                 Some(d) => (d.clone(), true),
                 None => (default_bundle(quiet)?.join(version_dir(a.fmi_version)), false),
@@ -156,7 +161,7 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
             if let Some(p) = &a.plant_fmu {
                 paths.plant = p.clone();
             }
-            let set = FmuSet::load_isolated(&paths, isolation(a)?).map_err(|e| match (&a.plant_fmu, e.part) {
+            let set = FmuSet::load_isolated(&paths, isolation).map_err(|e| match (&a.plant_fmu, e.part) {
                 (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
                 _ => {
                     let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
@@ -381,6 +386,9 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
         .collect()
 }
 
+/// Files by name and contents, for [`export::write_all`].
+type NamedFiles = Vec<(String, Vec<u8>)>;
+
 /// `tune`.
 pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
@@ -411,6 +419,8 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
     let backend = backend(&a.backend, a.quiet)?;
+    let stop = Stop::new();
+    stop_on_ctrl_c(&stop);
     // The SSP packages of --out need FMI 2.0 archives: refuse before tuning, not after.
     let packages_from = match &a.out {
         Some(_) => {
@@ -435,14 +445,15 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     };
     let over = |s: Scenario, set: &ScenarioSet, aggregate: Aggregate| {
         let runs = set.runs(&s)?;
-        Evaluator::over(s, runs, aggregate, backend.clone())
+        Evaluator::over(s, runs, aggregate, backend.clone()).map(|e| e.stoppable(stop.clone()))
     };
+    let nominal_of = |s: Scenario| Evaluator::new(s, backend.clone()).map(|e| e.stoppable(stop.clone()));
     // The evaluator the final gains were tuned with (for the plots).
     let tuned_with = |s: Scenario| match &robust {
-        None => Evaluator::new(s, backend.clone()),
+        None => nominal_of(s),
         Some((set, aggregate)) => over(s, set, *aggregate),
     };
-    let nominal = tune::tune_profiles_with(&base, &kinds, &backend, &opts, watched("nominal")).map_err(fail)?;
+    let nominal = tune::tune_profiles_over(&base, &kinds, &opts, nominal_of, watched("nominal")).map_err(fail)?;
     let table = match &robust {
         None => nominal,
         Some((set, aggregate)) => {
@@ -498,7 +509,31 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             failed.join("; ")
         )));
     }
-    if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
+    let finished: Vec<ProfileKind> = table.profiles.iter().map(|r| r.profile).collect();
+    let missing: Vec<&str> = kinds
+        .iter()
+        .filter(|k| !finished.contains(k))
+        .map(|k| k.as_str())
+        .collect();
+    let stopped = |written: &str| {
+        let done: Vec<&str> = finished.iter().map(|k| k.as_str()).collect();
+        Failure::Stopped(format!(
+            "Ctrl-C: finished {}; missing {}{written}",
+            if done.is_empty() {
+                "none".into()
+            } else {
+                done.join(", ")
+            },
+            if missing.is_empty() {
+                "none".into()
+            } else {
+                missing.join(", ")
+            },
+        ))
+    };
+    // Everything of --out beyond the gain tables: the Parrot loop's gains, the SSP packages,
+    // the plots and the validation.
+    let out_extras = |fmus: &FmuPaths| -> Result<(autotuner::export::GainTable, NamedFiles), Failure> {
         // gains_parrot.m: the gains of the Simulink Parrot model's own loop (hover feedforward,
         // derivative on the measurement, the reference as given), tuned in it (robustly with
         // --robust), unless that is the loop just tuned.
@@ -507,7 +542,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         } else {
             let parrot_base = base.with_structure(LoopStructure::PARROT);
             let parrot = match &robust {
-                None => tune::tune_profiles_with(&parrot_base, &kinds, &backend, &opts, watched("Parrot loop")),
+                None => tune::tune_profiles_over(&parrot_base, &kinds, &opts, nominal_of, watched("Parrot loop")),
                 Some((set, aggregate)) => tune::tune_profiles_over(
                     &parrot_base,
                     &kinds,
@@ -531,7 +566,9 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         let grid = a.heatmap_grid;
         let mut extra = Vec::new();
         // The price of robustness: the tuned gains over the validation runs at each reserve.
-        let validation_set = robust.map_or_else(ScenarioSet::default_for_tuning, |(set, _)| set);
+        let validation_set = robust
+            .as_ref()
+            .map_or_else(ScenarioSet::default_for_tuning, |(set, _)| *set);
         let mut curves = Vec::new();
         for (i, r) in table.profiles.iter().enumerate() {
             let s = scenario(r.profile, &a.scenario)?;
@@ -564,7 +601,41 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             });
             extra.push(("validation.json".into(), json(&doc)?.into_bytes()));
         }
-        let written = export::write_all(dir, &table, &parrot, extra).map_err(fail)?;
+        Ok((parrot, extra))
+    };
+    if a.out.is_none() && stop.requested() {
+        return Err(stopped(""));
+    }
+    if let (Some(dir), Some(fmus)) = (&a.out, &packages_from) {
+        // The gain tables of the finished profiles alone, when the rest cannot be had.
+        let tables_only = |why: &str| -> Result<String, Failure> {
+            if table.profiles.is_empty() {
+                return Ok(format!("; nothing written to {} ({why})", dir.display()));
+            }
+            let written = export::write_all(dir, &table, None, Vec::new()).map_err(fail)?;
+            for w in &written.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(format!(
+                "; wrote the gain tables of the finished profiles to {} (not written, {why}: gains_parrot.m, \
+                 the SSP packages, the reserve and cost-map plots, validation.json)",
+                dir.display()
+            ))
+        };
+        if stop.requested() {
+            return Err(stopped(&tables_only("the stop came before them")?));
+        }
+        let extras = out_extras(fmus);
+        let (parrot, extra) = match extras {
+            _ if stop.requested() => return Err(stopped(&tables_only("the stop came before them")?)),
+            Ok(x) => x,
+            Err(Failure::Run(m) | Failure::Usage(m)) => {
+                let kept = tables_only("they failed")?;
+                return Err(Failure::Run(format!("{m}{kept}")));
+            }
+            Err(other) => return Err(other),
+        };
+        let written = export::write_all(dir, &table, Some(&parrot), extra).map_err(fail)?;
         for w in &written.warnings {
             eprintln!("warning: {w}");
         }
@@ -888,6 +959,26 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// Makes the first Ctrl-C request `stop` (the tune keeps the profiles it finished and writes
+/// them) and a second one quit at once.
+fn stop_on_ctrl_c(stop: &Stop) {
+    let stop = stop.clone();
+    let installed = ctrlc::set_handler(move || {
+        if stop.requested() {
+            eprintln!("\nstopped again: quitting now, nothing more written");
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nstopping: the profile in progress is dropped, the finished ones are kept and written \
+             (Ctrl-C again to quit at once)"
+        );
+        stop.request();
+    });
+    if let Err(e) = installed {
+        eprintln!("note: Ctrl-C will end the tune without keeping its finished profiles: {e}");
+    }
+}
+
 /// How many runs the plant's worker processes lost, if any (each was reported when it
 /// happened).
 fn report_worker_failures(backend: &BackendSpec) {
@@ -902,6 +993,9 @@ fn report_worker_failures(backend: &BackendSpec) {
         }
     }
 }
+
+/// The bench rows of the FMI 2.0 set with its plant in a worker process.
+const ISOLATED: &str = "fmu 2.0 isolated";
 
 /// `bench`.
 pub fn bench(a: BenchArgs) -> Result<(), Failure> {
@@ -933,6 +1027,16 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
         b.backend = format!("fmu {v}");
         evals.push(b);
     }
+    // The FMI 2.0 set again with QuadrotorPlant in a worker process: what isolation costs.
+    let isolated = FmuSet::load_isolated(
+        &FmuPaths::in_dir(&root.join("2.0")),
+        Some(Isolation::this_program().map_err(fail)?),
+    )
+    .map_err(|e| fail(e.into()))?;
+    let ev = Evaluator::new(s.clone(), BackendSpec::Fmu(isolated.clone())).map_err(fail)?;
+    let mut b = bench::bench_evaluations(&ev, &gains, a.seconds, u64::MAX).map_err(fail)?;
+    b.backend = ISOLATED.into();
+    evals.push(b);
     let fmu = Evaluator::new(
         s.clone(),
         BackendSpec::Fmu(FmuSet::from_dir(&root.join("2.0")).map_err(|e| fail(e.into()))?),
@@ -954,6 +1058,16 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
             bench::bench_empty_calls(&mut b, &s, steps / 5).map_err(fail)?,
         ));
     }
+    // A round trip to the worker costs microseconds, not nanoseconds: fewer of them.
+    let mut b = FmuBackend::new(&isolated).map_err(fail)?;
+    plant_ns.push((
+        ISOLATED.into(),
+        bench::bench_plant_steps(&mut b, &s, steps / 200).map_err(fail)?,
+    ));
+    empty_ns.push((
+        ISOLATED.into(),
+        bench::bench_empty_calls(&mut b, &s, steps / 200).map_err(fail)?,
+    ));
     let mut grid = Vec::new();
     for kind in ProfileKind::CORRECTED {
         let ev = Evaluator::native(Scenario::paper(kind)).map_err(fail)?;
@@ -990,20 +1104,22 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
             )?
         );
     } else {
-        println!("plant step (set thrust_cmd, doStep, get z, vz, az): wall time, CPU time");
+        println!("plant step (set thrust_cmd, doStep, get z, vz, az): wall time, CPU time (of this thread: not the worker's)");
         for (b, ns) in &plant_ns {
             let cpu = ns.cpu_ns_per_step.zip(native_ns.cpu_ns_per_step);
             println!(
-                "{b:>8} {:>8.1} ns {:>6.1}x native   {}",
+                "{b:>16} {:>8.1} ns {:>6.1}x native   {}",
                 ns.ns_per_step,
                 ns.ns_per_step / native_ns.ns_per_step,
                 cpu.map_or("-".to_string(), |(c, n)| format!("{c:>8.1} ns {:>6.1}x native", c / n))
             );
         }
-        println!("\nC call doing no work (get of no variables): wall time, CPU time");
+        println!(
+            "\nC call doing no work (get of no variables; isolated: a round trip to the worker): wall time, CPU time"
+        );
         for (b, ns) in &empty_ns {
             println!(
-                "{b:>8} {:>8.1} ns   {}",
+                "{b:>16} {:>8.1} ns   {}",
                 ns.ns_per_step,
                 ns.cpu_ns_per_step.map_or("-".to_string(), |c| format!("{c:>8.1} ns"))
             );

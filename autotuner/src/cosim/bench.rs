@@ -199,13 +199,13 @@ pub fn format_report(evals: &[EvalBench], threads: &[ThreadBench], same: bool) -
     let mut s = String::from("closed-loop evaluations (one thread)\n");
     let _ = writeln!(
         s,
-        "{:>8} {:>8} {:>8} {:>10} {:>12} {:>12}",
+        "{:>16} {:>8} {:>8} {:>10} {:>12} {:>12}",
         "backend", "runs", "steps", "seconds", "runs/s", "runs/cpu-s"
     );
     for e in evals {
         let _ = writeln!(
             s,
-            "{:>8} {:>8} {:>8} {:>10.3} {:>12.1} {:>12}",
+            "{:>16} {:>8} {:>8} {:>10.3} {:>12.1} {:>12}",
             e.backend,
             e.evaluations,
             e.steps_per_run,

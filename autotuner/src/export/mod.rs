@@ -455,17 +455,24 @@ pub struct Written {
 }
 
 /// Writes `gains.json`, `gains.csv`, `gains.md`, `gains.h`, one PX4 and one ArduPilot parameter
-/// file per profile from `t`, `gains_parrot.m` from `parrot` (a tune in the Parrot model's loop,
+/// file per profile from `t`, `gains_parrot.m` from `parrot` when given (a tune in the Parrot model's loop,
 /// see [`to_matlab`]), and the `extra` files (name, bytes: the SSP packages and the plots) to
 /// `dir` (created if missing), atomically as a set.
-pub fn write_all(dir: &Path, t: &GainTable, parrot: &GainTable, extra: Vec<(String, Vec<u8>)>) -> Result<Written> {
+pub fn write_all(
+    dir: &Path,
+    t: &GainTable,
+    parrot: Option<&GainTable>,
+    extra: Vec<(String, Vec<u8>)>,
+) -> Result<Written> {
     let mut files = vec![
         ("gains.json".to_string(), to_json(t)?),
         ("gains.csv".to_string(), to_csv(t)),
         ("gains.md".to_string(), to_markdown(t)),
         ("gains.h".to_string(), to_c_header(t)),
-        ("gains_parrot.m".to_string(), to_matlab(parrot)?),
     ];
+    if let Some(parrot) = parrot {
+        files.push(("gains_parrot.m".to_string(), to_matlab(parrot)?));
+    }
     let mut warnings = Vec::new();
     for r in &t.profiles {
         let (text, w) = to_px4_params(t, r);
@@ -706,7 +713,7 @@ mod tests {
         );
         assert!(text.contains("thrust = m g + Kp e + Ki int(e) - Kd vz"), "{text}");
         let dir = tempfile::tempdir().expect("tempdir");
-        assert!(write_all(dir.path(), &table(), &table(), vec![]).is_err());
+        assert!(write_all(dir.path(), &table(), Some(&table()), vec![]).is_err());
         assert_eq!(
             std::fs::read_dir(dir.path()).expect("list").count(),
             0,
@@ -729,7 +736,7 @@ mod tests {
     fn writes_all_or_nothing() {
         let dir = tempfile::tempdir().expect("tempdir");
         let plot = ("p.png".to_string(), vec![0x89, b'P', b'N', b'G']);
-        let w = write_all(dir.path(), &table(), &table_in(LoopStructure::PARROT), vec![plot]).expect("writes");
+        let w = write_all(dir.path(), &table(), Some(&table_in(LoopStructure::PARROT)), vec![plot]).expect("writes");
         assert_eq!(
             w.paths.len(),
             12,

@@ -10,4 +10,5 @@ pub mod robust;
 pub mod scenario;
 pub mod scenario_set;
 pub mod schedule;
+pub mod stop;
 pub mod tune;

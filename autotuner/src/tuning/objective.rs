@@ -59,6 +59,7 @@ use crate::error::Result;
 use crate::fmu::FmuSet;
 use crate::scenario::Scenario;
 use crate::sim::{simulate_seed, Backend, BackendInfo, Metrics, NativeBackend, Run};
+use crate::stop::Stop;
 use landing::control::Gains;
 use landing::Profile;
 use rayon::prelude::*;
@@ -232,6 +233,10 @@ pub struct Evaluator {
     backend: BackendSpec,
     profile: Arc<dyn Profile>,
     evaluations: AtomicU64,
+    /// Once requested, every run is refused ([`Evaluator::stoppable`]).
+    stop: Option<Stop>,
+    /// Runs refused for the stop.
+    stopped: AtomicU64,
 }
 
 impl Evaluator {
@@ -284,7 +289,21 @@ impl Evaluator {
             backend,
             profile,
             evaluations: AtomicU64::new(0),
+            stop: None,
+            stopped: AtomicU64::new(0),
         })
+    }
+
+    /// This evaluator, refusing every run ([`Error::Stopped`](crate::error::Error::Stopped),
+    /// scored as failed) once `stop` is requested.
+    pub fn stoppable(mut self, stop: Stop) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Whether a run was refused for the stop: what this evaluator scored since is not a result.
+    pub fn was_stopped(&self) -> bool {
+        self.stopped.load(Ordering::Relaxed) > 0
     }
 
     /// The runs of one evaluation.
@@ -334,6 +353,10 @@ impl Evaluator {
 
     /// One closed-loop run of `spec`.
     pub fn run_spec(&self, gains: &Gains, spec: &RunSpec, record: bool) -> Result<Run> {
+        if self.stop.as_ref().is_some_and(Stop::requested) {
+            self.stopped.fetch_add(1, Ordering::Relaxed);
+            return Err(crate::error::Error::Stopped);
+        }
         self.evaluations.fetch_add(1, Ordering::Relaxed);
         let (s, seed) = (&spec.scenario, spec.seed);
         match &self.backend {

@@ -663,7 +663,8 @@ pub fn profile_scenario(base: &crate::scenario::Scenario, kind: ProfileKind) -> 
 
 /// [`tune_profiles_with`] with each profile's evaluator made by `make` from its scenario (a
 /// scenario set's evaluator for robust tuning); Table 2's gains and the Simulink defaults are
-/// scored by the same evaluator.
+/// scored by the same evaluator. With [stoppable](Evaluator::stoppable) evaluators, a stop
+/// ends the table before the profile it came in (its rows are the profiles finished before).
 pub fn tune_profiles_over(
     base: &crate::scenario::Scenario,
     kinds: &[ProfileKind],
@@ -682,11 +683,17 @@ pub fn tune_profiles_over(
         let ev = make(scenario.clone())?;
         let result = around(i, &ev, &|tick| tune_ticking(&ev, opts, tick))?;
         let paper = paper_gains(kind).map(|g| ev.evaluate(&g));
+        let simulink = ev.evaluate(&SIMULINK_DEFAULTS);
+        if ev.was_stopped() {
+            // A stop came during this profile: its figures are not a result; the table holds
+            // the profiles before it.
+            break;
+        }
         rows.push(crate::export::ProfileGains::new(
             kind,
             &result,
             paper,
-            ev.evaluate(&SIMULINK_DEFAULTS),
+            simulink,
             scenario.to_json(),
         ));
         info.get_or_insert_with(|| ev.backend_info());
@@ -785,5 +792,44 @@ mod tests {
     fn paper_table() {
         assert_eq!(paper_gains(ProfileKind::MinimumEnergy), Some(Gains::pd(6.467, 0.376)));
         assert_eq!(paper_gains(ProfileKind::VelocityPenalizedPaper), None);
+    }
+
+    #[test]
+    fn a_stop_keeps_the_profiles_finished_before_it() {
+        use crate::stop::Stop;
+        let mut base = crate::scenario::Scenario::paper(ProfileKind::MinimumTime);
+        base.noise_seeds = 1;
+        let opts = TuneOptions {
+            starts: 1,
+            max_iters: 5,
+            ..TuneOptions::default()
+        };
+        let kinds = [
+            ProfileKind::MinimumTime,
+            ProfileKind::MinimumEnergy,
+            ProfileKind::VelocityPenalized,
+        ];
+        let stop = Stop::new();
+        let stoppable = |s| Evaluator::native(s).map(|e| e.stoppable(stop.clone()));
+        // The stop comes as the second profile's search starts.
+        let t = tune_profiles_over(&base, &kinds, &opts, stoppable, |i, _, search| {
+            if i == 1 {
+                stop.request();
+            }
+            search(&|| ())
+        })
+        .expect("a stopped tune is not an error");
+        let kept: Vec<ProfileKind> = t.profiles.iter().map(|r| r.profile).collect();
+        assert_eq!(kept, [ProfileKind::MinimumTime]);
+        // What was kept is what an unstopped tune of that profile finds.
+        let alone = tune_profiles_over(&base, &kinds[..1], &opts, Evaluator::native, |_, _, search| {
+            search(&|| ())
+        })
+        .expect("tune");
+        assert_eq!(t.profiles[0].gains, alone.profiles[0].gains);
+        assert_eq!(t.profiles[0].evaluation, alone.profiles[0].evaluation);
+        // A stop before anything: an empty table, no error.
+        let t = tune_profiles_over(&base, &kinds, &opts, stoppable, |_, _, search| search(&|| ())).expect("tune");
+        assert!(t.profiles.is_empty());
     }
 }

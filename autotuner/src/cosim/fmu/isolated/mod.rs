@@ -8,9 +8,11 @@
 //! other three FMUs, ours, stay in-process.
 //!
 //! - `wire`: the frames, and why a period is one round trip;
+//! - `channel`: whole frames over the socket, with deadlines, and why a waiting end spins;
 //! - `serve`: the worker process's loop;
 //! - `remote`: the tuner's proxy of the plant instance: timeouts, crashes, reports.
 
+mod channel;
 mod remote;
 mod serve;
 mod wire;
@@ -53,7 +55,8 @@ impl Isolation {
         }
         Ok(Isolation {
             worker: worker.into(),
-            timeout: Duration::from_secs_f64(timeout_s),
+            // A socket's read timeout cannot be zero: below 1 us, 1 us.
+            timeout: Duration::from_secs_f64(timeout_s).max(Duration::from_micros(1)),
         })
     }
 

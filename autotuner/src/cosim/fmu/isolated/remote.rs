@@ -9,13 +9,14 @@
 //! output; it is counted, reported on stderr, and every later call fails at once, so the
 //! per-thread pool drops this instance and the next run starts a new worker.
 
-use super::wire::{read_frame, Call, Cursor, Expect, Frame, Value};
+use super::channel::Channel;
+use super::wire::{Call, Cursor, Expect, Frame, Value};
 use super::Isolation;
 use crate::cosim::fmu::contract::Var;
 use crate::cosim::fmu::instance::Calls;
 use crate::error::{Error, Result};
 use std::collections::VecDeque;
-use std::io::{BufReader, ErrorKind, Read, Write};
+use std::io::{ErrorKind, Read};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::Path;
@@ -78,8 +79,7 @@ type Tail = Arc<Mutex<VecDeque<u8>>>;
 pub struct Remote {
     label: String,
     child: Child,
-    stream: UnixStream,
-    reader: BufReader<UnixStream>,
+    channel: Channel,
     timeout: Duration,
     request: Frame,
     sent: Vec<Sent>,
@@ -163,15 +163,11 @@ impl Remote {
                 )));
             }
         };
-        let reader = stream
-            .try_clone()
-            .map(BufReader::new)
-            .map_err(|e| fail(format!("plant worker: socket: {e}")))?;
+        let channel = Channel::new(stream).map_err(|e| fail(format!("plant worker: socket: {e}")))?;
         let mut r = Remote {
             label: label.clone(),
             child,
-            stream,
-            reader,
+            channel,
             timeout: iso.timeout,
             request: Frame::default(),
             sent: Vec::new(),
@@ -183,12 +179,9 @@ impl Remote {
             ready: false,
             _dir: dir,
         };
-        r.stream
-            .set_read_timeout(Some(start_time))
-            .map_err(|e| fail(format!("plant worker: socket: {e}")))?;
         // The ready reply: one result, the FMU's import and instantiation.
         r.sent.push(Sent::Start);
-        let ready = r.receive().and_then(|mut results| match results.pop() {
+        let ready = r.receive(start_time).and_then(|mut results| match results.pop() {
             Some(Err(m)) => Err(Error::Fmu {
                 fmu: label.clone(),
                 message: m,
@@ -202,9 +195,6 @@ impl Remote {
                 other => other,
             });
         }
-        r.stream
-            .set_read_timeout(Some(iso.timeout))
-            .map_err(|e| fail(format!("plant worker: socket: {e}")))?;
         r.ready = true;
         Ok(r)
     }
@@ -224,11 +214,17 @@ impl Remote {
         if let Some(e) = &self.dead {
             return Err(copy(e));
         }
-        if let Err(e) = self.stream.write_all(self.request.finish()) {
-            return Err(self.lost(&format!("its socket broke ({e})")));
+        let deadline = Instant::now() + self.timeout;
+        match self.channel.send(self.request.finish(), Some(deadline)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == ErrorKind::TimedOut => {
+                let _ = self.child.kill();
+                return Err(self.lost(&self.timed_out()));
+            }
+            Err(e) => return Err(self.lost(&format!("its socket broke ({e})"))),
         }
         self.request.clear();
-        let results = self.receive()?;
+        let results = self.receive(self.timeout)?;
         let mut last = Value::None;
         for r in results {
             match r {
@@ -244,17 +240,28 @@ impl Remote {
         Ok(last)
     }
 
-    /// Reads the reply to the calls in `sent` (emptied).
-    fn receive(&mut self) -> Result<Vec<std::result::Result<Value, String>>> {
-        let ok = match read_frame(&mut self.reader, &mut self.body) {
+    /// What a worker that did not answer in time is said to have done.
+    fn timed_out(&self) -> String {
+        format!(
+            "did not answer within {} s (--fmu-timeout) and was killed",
+            self.timeout.as_secs_f64()
+        )
+    }
+
+    /// Reads the reply to the calls in `sent` (emptied), waiting at most `limit`.
+    fn receive(&mut self, limit: Duration) -> Result<Vec<std::result::Result<Value, String>>> {
+        let deadline = Some(Instant::now() + limit);
+        let ok = match self.channel.recv(&mut self.body, deadline) {
             Ok(true) => None,
             Ok(false) => Some("died".to_string()),
-            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+            Err(e) if e.kind() == ErrorKind::UnexpectedEof => Some("died".to_string()),
+            Err(e) if e.kind() == ErrorKind::TimedOut => {
                 let _ = self.child.kill();
-                Some(format!(
-                    "did not answer within {} s (--fmu-timeout) and was killed",
-                    self.timeout.as_secs_f64()
-                ))
+                Some(if self.ready {
+                    self.timed_out()
+                } else {
+                    format!("did not start within {} s and was killed", limit.as_secs_f64())
+                })
             }
             Err(e) if e.kind() == ErrorKind::InvalidData => {
                 let _ = self.child.kill();
@@ -442,7 +449,7 @@ impl Drop for Remote {
     /// Closes the socket (the worker frees its instance and exits) and reaps the worker, killing
     /// it if it does not exit in [`EXIT_TIME`].
     fn drop(&mut self) {
-        let _ = self.stream.shutdown(std::net::Shutdown::Both);
+        self.channel.shutdown();
         wait(&mut self.child);
     }
 }

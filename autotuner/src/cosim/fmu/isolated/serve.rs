@@ -6,11 +6,11 @@
 //! while a call hangs in the FMU, a watchdog thread sees the worker re-parented and ends the
 //! process, so no worker outlives its tuner.
 
-use super::wire::{read_frame, Call, Cursor, Frame, Value};
+use super::channel::Channel;
+use super::wire::{Call, Cursor, Frame, Value};
 use crate::cosim::fmu::instance::{Calls, Instance};
 use crate::cosim::fmu::loader::Model;
 use crate::error::Error;
-use std::io::{BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::path::Path;
 use std::time::Duration;
@@ -30,8 +30,7 @@ pub fn serve(fmu: &Path, socket: &Path) -> Result<(), String> {
         }
     });
     let stream = UnixStream::connect(socket).map_err(|e| format!("connecting to {}: {e}", socket.display()))?;
-    let mut out = stream.try_clone().map_err(|e| format!("socket: {e}"))?;
-    let mut input = BufReader::new(stream);
+    let mut channel = Channel::new(stream).map_err(|e| format!("socket: {e}"))?;
     let mut reply = Frame::default();
     let instance = Model::load(fmu).and_then(|m| m.instantiate("plant"));
     let mut instance = match instance {
@@ -41,16 +40,19 @@ pub fn serve(fmu: &Path, socket: &Path) -> Result<(), String> {
         }
         Err(e) => {
             reply.result(&Err(message(e)));
-            out.write_all(reply.finish()).map_err(|e| format!("socket: {e}"))?;
+            channel.send(reply.finish(), None).map_err(|e| format!("socket: {e}"))?;
             return Ok(());
         }
     };
-    out.write_all(reply.finish()).map_err(|e| format!("socket: {e}"))?;
+    channel.send(reply.finish(), None).map_err(|e| format!("socket: {e}"))?;
     let mut body = Vec::new();
-    while read_frame(&mut input, &mut body).map_err(|e| format!("reading a request: {e}"))? {
+    while channel
+        .recv(&mut body, None)
+        .map_err(|e| format!("reading a request: {e}"))?
+    {
         reply.clear();
         batch(&mut instance, &body, &mut reply);
-        out.write_all(reply.finish()).map_err(|e| format!("socket: {e}"))?;
+        channel.send(reply.finish(), None).map_err(|e| format!("socket: {e}"))?;
     }
     Ok(())
 }

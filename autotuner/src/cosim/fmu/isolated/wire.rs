@@ -239,25 +239,19 @@ impl Frame {
     }
 }
 
-/// Reads one frame's body (after its length) into `body`; `Ok(false)` at a clean end of the
-/// stream before a frame.
-pub(super) fn read_frame(r: &mut impl std::io::Read, body: &mut Vec<u8>) -> std::io::Result<bool> {
-    let mut len = [0u8; 4];
-    match r.read_exact(&mut len) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::UnexpectedEof => return Ok(false),
-        Err(e) => return Err(e),
-    }
-    let n = u32::from_le_bytes(len) as usize;
+/// The length of the whole frame at the start of `buf` (length prefix included), once all of
+/// it is there: `Ok(None)` while it is not; an error for a length outside [2, [`MAX_FRAME`]]
+/// (refused before anything is allocated for it).
+pub(super) fn whole_frame(buf: &[u8]) -> std::io::Result<Option<usize>> {
+    let Some(head) = buf.get(..4) else { return Ok(None) };
+    let n = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
     if !(2..=MAX_FRAME).contains(&n) {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!("a frame of {n} bytes (allowed: 2 to {MAX_FRAME})"),
         ));
     }
-    body.resize(n, 0);
-    r.read_exact(body)?;
-    Ok(true)
+    Ok((buf.len() >= 4 + n).then_some(4 + n))
 }
 
 /// A cursor over a frame's body; every read names what was cut short.
@@ -456,11 +450,12 @@ mod tests {
 
     fn framed(f: &mut Frame) -> Vec<u8> {
         let bytes = f.finish().to_vec();
-        let mut r = &bytes[..];
-        let mut body = Vec::new();
-        assert!(read_frame(&mut r, &mut body).unwrap());
-        assert!(r.is_empty(), "the length prefix covers the frame exactly");
-        body
+        let n = whole_frame(&bytes).unwrap().expect("a whole frame");
+        assert_eq!(n, bytes.len(), "the length prefix covers the frame exactly");
+        for cut in 0..n {
+            assert_eq!(whole_frame(&bytes[..cut]).unwrap(), None, "cut at {cut}");
+        }
+        bytes[4..].to_vec()
     }
 
     #[test]
@@ -531,12 +526,8 @@ mod tests {
         assert_eq!(c.call().unwrap_err(), "unknown op code 42");
         // Lengths outside [2, MAX_FRAME] are refused before anything is allocated.
         for n in [0u32, 1, MAX_FRAME as u32 + 1, u32::MAX] {
-            let bytes = n.to_le_bytes();
-            let e = read_frame(&mut &bytes[..], &mut Vec::new()).unwrap_err();
+            let e = whole_frame(&n.to_le_bytes()).unwrap_err();
             assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
         }
-        // A clean end before a frame is not an error; one inside a frame is.
-        assert!(!read_frame(&mut &[][..], &mut Vec::new()).unwrap());
-        assert!(read_frame(&mut &[9, 0, 0, 0, 1][..], &mut Vec::new()).is_err());
     }
 }
