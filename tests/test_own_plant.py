@@ -27,11 +27,11 @@ What the physics says, and what is asserted:
   and the cost: 3x that, and far below what a plant with other dynamics gives (0.1 % more
   gravity in the Python plant doubles the tuned Kp).
 
-Budget: pythonfmu runs Python in the host (about 25 ms per 5 s closed-loop run against 0.5 ms for
+Budget: a pythonfmu plant runs Python (about 25 ms per 5 s closed-loop run against 0.5 ms for
 QuadrotorPlant), so the tuning here is `--starts 2 --noise-seeds 2` (Nelder-Mead converges well
-within `--max-iters 40`): about 250 evaluations of 2 runs, 12 s on one thread
-(RAYON_NUM_THREADS=1: the Python interpreter's lock serialises the plant anyway, and two threads
-take 19 s). The whole module takes about 25 s.
+within `--max-iters 40`): about 250 evaluations of 2 runs. `--plant-fmu` runs the plant in
+worker processes, one interpreter per tuning thread (tests/test_isolation.py), so it tunes on
+both cores: about 11 s here against 11-14 s in-process on one thread.
 
 pythonfmu 0.7's binary leaves the Python C API to the host process, so the autotuner runs with
 LD_PRELOAD = the shared libpython of this interpreter (`libpython()`; `scripts/run` installs it
@@ -182,7 +182,7 @@ def tuned(p: subprocess.CompletedProcess) -> dict:
 
 def test_pythonfmu_plant_tunes_like_ours(cli, plants):
     py = tuned(ok(autotuner(cli, "tune", "--fmu-dir", fmu_dir() / "2.0", "--plant-fmu", plants["plant"],
-                            *TUNE_BUDGET, "--json", "--quiet", threads=1)))
+                            *TUNE_BUDGET, "--json", "--quiet")))
     ours = tuned(ok(autotuner(cli, "tune", "--fmu-dir", fmu_dir() / "2.0", *TUNE_BUDGET, "--json", "--quiet",
                               python=False)))
     assert py["plant"]["model_name"] == "VerticalPlant" and py["plant"]["path"] == str(plants["plant"])
