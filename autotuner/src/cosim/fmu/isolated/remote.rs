@@ -447,7 +447,7 @@ impl Calls for Remote {
 
 impl Drop for Remote {
     /// Closes the socket (the worker frees its instance and exits) and reaps the worker, killing
-    /// it if it does not exit in [`EXIT_TIME`].
+    /// it if it does not exit in `EXIT_TIME`.
     fn drop(&mut self) {
         self.channel.shutdown();
         wait(&mut self.child);
