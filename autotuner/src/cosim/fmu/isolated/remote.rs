@@ -34,6 +34,8 @@ const EXIT_TIME: Duration = Duration::from_secs(2);
 const TAIL_BYTES: usize = 4096;
 /// Lines of it a report shows.
 const TAIL_LINES: usize = 12;
+/// The most calls queued before they are sent (a run's start values are about 20).
+const MAX_QUEUED: usize = 1024;
 
 /// A call sent and not yet answered, for decoding its result and naming it in a report.
 #[derive(Debug, Clone, Copy)]
@@ -202,6 +204,10 @@ impl Remote {
     fn queue(&mut self, call: &Call<'_>, sent: Sent) -> Result<()> {
         if let Some(e) = &self.dead {
             return Err(copy(e));
+        }
+        if self.sent.len() >= MAX_QUEUED {
+            // A frame counts its calls in 16 bits: send what is queued first.
+            self.flush()?;
         }
         self.request.call(call);
         self.sent.push(sent);
