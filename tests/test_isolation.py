@@ -63,8 +63,11 @@ class InterruptingPlant(VerticalPlant):
         if log:
             fd = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
             os.write(fd, b"r")
+            # This run's number: where its own append ended (the file's size may already be
+            # past it, with two workers appending).
+            run = os.lseek(fd, 0, os.SEEK_CUR)
             os.close(fd)
-            if os.path.getsize(log) == int(os.environ.get("INTERRUPT_AT", "0")):
+            if run == int(os.environ.get("INTERRUPT_AT", "0")):
                 os.kill(os.getppid(), signal.SIGINT)
 """
 
