@@ -24,9 +24,9 @@ use crate::error::{Error, Result};
 use std::path::PathBuf;
 use std::time::Duration;
 
-/// The default bound on one call to an isolated plant \[s\] (`--fmu-timeout`): a 5 ms step
-/// of any plant worth tuning returns in well under a millisecond, and a pythonfmu plant's
-/// slowest call, its initialisation, in about 10 ms here.
+/// The default bound on one call to an isolated plant \[s\] (`--fmu-timeout`): far above a
+/// period's round trip (12 us for QuadrotorPlant, about 50 us with the pythonfmu test plant:
+/// docs/performance.md, "Isolated plants"), short enough that a hanging plant costs seconds.
 pub const DEFAULT_TIMEOUT_S: f64 = 10.0;
 /// The largest timeout accepted \[s\]: one day.
 pub const MAX_TIMEOUT_S: f64 = 86_400.0;
