@@ -10,6 +10,7 @@
 //! holds the paper's numbers computed from `landing` directly. The modules are re-exported at the
 //! top so that `autotuner::sim`, `autotuner::tune`, ... name them without their stage.
 
+pub mod cli;
 pub mod cosim;
 pub mod error;
 pub mod export;

@@ -6,24 +6,21 @@ use crate::cli::{
     GainSpaceArg, GuidanceArg, InitialInputsArg, MethodsArgs, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs,
     ScheduleArgs, SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
 };
-use crate::Failure;
-use autotuner::error::Error;
-use autotuner::export::{self, GainTable};
-use autotuner::fmu::isolated::{self, Isolation};
-use autotuner::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
-use autotuner::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
-use autotuner::robust;
-use autotuner::scenario::{GuidanceMode, InitialInputs, LoopStructure, Scenario};
-use autotuner::scenario_set::{Ranges, Sampling, ScenarioSet};
-use autotuner::sim::{Metrics, NativeBackend};
-use autotuner::stop::Stop;
-use autotuner::tune::{self, Bounds, Interval, Tick, TuneOptions};
-use autotuner::{bench, bundle, plot, ssp};
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::cli::{Failure, Host};
+use crate::error::Error;
+use crate::export::{self, GainTable};
+use crate::fmu::isolated::{self, Isolation};
+use crate::fmu::{FmuBackend, FmuPaths, FmuSet, Part};
+use crate::objective::{Aggregate, BackendSpec, Evaluation, Evaluator, WorstCase};
+use crate::robust;
+use crate::scenario::{GuidanceMode, InitialInputs, LoopStructure, Scenario};
+use crate::scenario_set::{Ranges, Sampling, ScenarioSet};
+use crate::sim::{Metrics, NativeBackend, Trace};
+use crate::tune::{self, Bounds, Interval, Tick, TuneOptions};
+use crate::{bench, plot, ssp};
 use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains};
 use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Maps a library error: bad values are usage errors.
@@ -31,6 +28,7 @@ fn fail(e: Error) -> Failure {
     match e {
         // Variable: a run the plant FMU cannot be set up for (`FmuSet::check_scenario`).
         Error::Invalid { .. } | Error::Landing(_) | Error::Variable { .. } => Failure::Usage(e.to_string()),
+        Error::Fmu { .. } => Failure::Fmu(e.to_string()),
         other => Failure::Run(other.to_string()),
     }
 }
@@ -131,15 +129,16 @@ fn version_dir(v: FmiVersionArg) -> &'static str {
     }
 }
 
-/// The default bundle folder, `target/fmu` of the source tree, bundled first when stale.
-fn default_bundle(quiet: bool) -> Result<PathBuf, Failure> {
-    bundle::ensure(&bundle::default_workspace(), quiet).map_err(Failure::Run)
+/// The host's bundle folder (the binary's: `target/fmu` of the source tree, bundled first when
+/// stale).
+fn default_bundle(host: &dyn Host, quiet: bool) -> Result<PathBuf, Failure> {
+    host.bundle(quiet).map_err(Failure::Run)
 }
 
 /// The backend from the flags; FMU load problems with a user-given file or folder are usage
 /// errors naming the flag (`--plant-fmu` for the plant when given, else `--fmu-dir`). Notes on
 /// what a plant lacks of the contract go to stderr unless `quiet`.
-pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
+pub fn backend(a: &BackendArgs, quiet: bool, host: &dyn Host) -> Result<BackendSpec, Failure> {
     match a.backend {
         BackendArg::Native => match &a.plant_fmu {
             Some(p) => Err(Failure::Usage(format!(
@@ -152,10 +151,10 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
             None => Ok(BackendSpec::Native),
         },
         BackendArg::Fmu => {
-            let isolation = isolation(a)?;
+            let isolation = isolation(a, host)?;
             let (dir, given) = match &a.fmu_dir {
                 Some(d) => (d.clone(), true),
-                None => (default_bundle(quiet)?.join(version_dir(a.fmi_version)), false),
+                None => (default_bundle(host, quiet)?.join(version_dir(a.fmi_version)), false),
             };
             let mut paths = FmuPaths::in_dir(&dir);
             if let Some(p) = &a.plant_fmu {
@@ -168,13 +167,13 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
                     if given {
                         Failure::Usage(m)
                     } else {
-                        Failure::Run(m)
+                        Failure::Fmu(m)
                     }
                 }
             })?;
             if !quiet {
                 for note in set.plant_notes() {
-                    eprintln!("note: plant {}: {note}", paths.plant.display());
+                    tell!(host, "note: plant {}: {note}", paths.plant.display());
                 }
             }
             Ok(BackendSpec::Fmu(set))
@@ -184,7 +183,7 @@ pub fn backend(a: &BackendArgs, quiet: bool) -> Result<BackendSpec, Failure> {
 
 /// How the plant runs from the flags: in workers with --plant-fmu (unless --in-process) or
 /// --isolate, calls bounded by --fmu-timeout (which needs an isolated plant).
-fn isolation(a: &BackendArgs) -> Result<Option<Isolation>, Failure> {
+fn isolation(a: &BackendArgs, host: &dyn Host) -> Result<Option<Isolation>, Failure> {
     let isolate = a.isolate || (a.plant_fmu.is_some() && !a.in_process);
     match (isolate, a.fmu_timeout) {
         (false, Some(t)) => Err(Failure::Usage(format!(
@@ -192,15 +191,14 @@ fn isolation(a: &BackendArgs) -> Result<Option<Isolation>, Failure> {
         ))),
         (false, None) => Ok(None),
         (true, t) => {
-            let mut iso = Isolation::this_program().map_err(|e| Failure::Run(e.to_string()))?;
-            if let Some(t) = t {
-                iso = Isolation::new(iso.worker, t).map_err(|_| {
-                    Failure::Usage(format!(
-                        "--fmu-timeout = {t} is out of range: must be finite and in (0, {}] s",
-                        isolated::MAX_TIMEOUT_S
-                    ))
-                })?;
-            }
+            let worker = host.worker().map_err(Failure::Run)?;
+            let timeout = t.unwrap_or(isolated::DEFAULT_TIMEOUT_S);
+            let iso = Isolation::new(worker, timeout).map_err(|_| {
+                Failure::Usage(format!(
+                    "--fmu-timeout = {timeout} is out of range: must be finite and in (0, {}] s",
+                    isolated::MAX_TIMEOUT_S
+                ))
+            })?;
             Ok(Some(iso))
         }
     }
@@ -319,10 +317,11 @@ fn format_table(t: &GainTable) -> String {
     s
 }
 
-/// Runs `work` with a tick that advances a progress bar of `total` `unit` on stderr, its
-/// message the closed-loop runs `ev` has done; without `show`, runs it with a tick that does
-/// nothing (the result is the same either way).
+/// Runs `work` with a tick that advances the host's progress display of `total` `unit`, with
+/// the closed-loop runs `ev` has done; without `show` or a display, runs it with a tick that
+/// does nothing (the result is the same either way).
 fn with_progress<R>(
+    host: &dyn Host,
     show: bool,
     label: String,
     unit: &str,
@@ -330,25 +329,18 @@ fn with_progress<R>(
     ev: &Evaluator,
     work: impl FnOnce(Tick) -> R,
 ) -> R {
-    if !show {
+    let Some(display) = show.then(|| host.progress(&label, unit, total)).flatten() else {
         return work(&|| ());
-    }
-    let style = ProgressStyle::with_template("{prefix} [{wide_bar}] {pos}/{len} {msg} ({elapsed}, ETA {eta})")
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
-    let bar = ProgressBar::new(total).with_style(style).with_prefix(label);
-    let message = || format!("{unit}, {} runs", ev.evaluations());
-    bar.set_message(message());
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    // Ticks come from rayon's threads: count and message under one lock, so the run count shown
-    // never goes back.
-    let lock = std::sync::Mutex::new(());
+    };
+    display.set(0, ev.evaluations());
+    // Ticks come from rayon's threads: count and show under one lock, so neither goes back.
+    let done = std::sync::Mutex::new(0u64);
     let out = work(&|| {
-        let _one_at_a_time = lock.lock();
-        bar.inc(1);
-        bar.set_message(message());
+        let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
+        *d += 1;
+        display.set(*d, ev.evaluations());
     });
-    bar.finish_with_message(message());
+    display.finish();
     out
 }
 
@@ -390,7 +382,7 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
 type NamedFiles = Vec<(String, Vec<u8>)>;
 
 /// `tune`.
-pub fn tune(a: TuneArgs) -> Result<(), Failure> {
+pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
     let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
     for &k in &kinds {
@@ -416,16 +408,15 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     };
     opts.validate().map_err(fail)?;
     plot::check_heatmap_grid("--heatmap-grid", a.heatmap_grid).map_err(fail)?;
-    let progress = !a.quiet && std::io::stderr().is_terminal();
+    let progress = !a.quiet;
     let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
-    let backend = backend(&a.backend, a.quiet)?;
-    let stop = Stop::new();
-    stop_on_ctrl_c(&stop);
+    let backend = backend(&a.backend, a.quiet, host)?;
+    let stop = host.stop();
     // The SSP packages of --out need FMI 2.0 archives: refuse before tuning, not after.
     let packages_from = match &a.out {
         Some(_) => {
             let (fmu_dir, plant_fmu) = (&a.backend.fmu_dir, &a.backend.plant_fmu);
-            let fmus = ssp_fmus(fmu_dir, plant_fmu, a.quiet)?;
+            let fmus = ssp_fmus(fmu_dir, plant_fmu, a.quiet, host)?;
             ssp::packable(&fmus).map_err(|e| fmus_failure(fmu_dir, plant_fmu, e))?;
             Some(fmus)
         }
@@ -440,7 +431,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     let watched = |what: &'static str| {
         move |i: usize, ev: &Evaluator, search: tune::Search| {
             let label = format!("[{}/{n_kinds}] {} ({what})", i + 1, ev.scenario().profile);
-            with_progress(progress, label, unit, opts.work_units(), ev, search)
+            with_progress(host, progress, label, unit, opts.work_units(), ev, search)
         }
     };
     let over = |s: Scenario, set: &ScenarioSet, aggregate: Aggregate| {
@@ -483,31 +474,36 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
         }
     };
     if a.json {
-        println!("{}", export::to_json(&table).map_err(fail)?);
+        outln!(host, "{}", export::to_json(&table).map_err(fail)?);
     } else {
-        print!("{}", format_table(&table));
+        out!(host, "{}", format_table(&table));
         if let Some(v) = &table.validation {
-            println!();
-            print!("{}", robust::format_table(&v.comparisons, v.held_out_runs));
+            outln!(host);
+            out!(host, "{}", robust::format_table(&v.comparisons, v.held_out_runs));
         }
     }
     for r in &table.profiles {
         for note in bound_notes(&r.gains, &opts) {
-            eprintln!("note: {}: {note}", r.profile);
+            tell!(host, "note: {}: {note}", r.profile);
         }
     }
-    report_worker_failures(&backend);
+    report_worker_failures(&backend, host);
     let failed: Vec<String> = table
         .profiles
         .iter()
         .filter_map(|r| r.evaluation.error.as_ref().map(|e| format!("{}: {e}", r.profile)))
         .collect();
     if !failed.is_empty() {
-        return Err(Failure::Run(format!(
+        let m = format!(
             "every run of the tuned gains failed, so they are no result{}: {}",
             if a.out.is_some() { " (nothing written)" } else { "" },
             failed.join("; ")
-        )));
+        );
+        // Through FMUs, the runs fail in them (a crash, a hang, a refused call, non-finite states).
+        return Err(match backend {
+            BackendSpec::Fmu(_) => Failure::Fmu(m),
+            BackendSpec::Native => Failure::Run(m),
+        });
     }
     let finished: Vec<ProfileKind> = table.profiles.iter().map(|r| r.profile).collect();
     let missing: Vec<&str> = kinds
@@ -533,7 +529,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
     };
     // Everything of --out beyond the gain tables: the Parrot loop's gains, the SSP packages,
     // the plots and the validation.
-    let out_extras = |fmus: &FmuPaths| -> Result<(autotuner::export::GainTable, NamedFiles), Failure> {
+    let out_extras = |fmus: &FmuPaths| -> Result<(crate::export::GainTable, NamedFiles), Failure> {
         // gains_parrot.m: the gains of the Simulink Parrot model's own loop (hover feedforward,
         // derivative on the measurement, the reference as given), tuned in it (robustly with
         // --robust), unless that is the loop just tuned.
@@ -553,12 +549,13 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             }
             .map_err(fail)?;
             if !a.json {
-                println!();
-                println!(
+                outln!(host);
+                outln!(
+                    host,
                     "gains_parrot.m, tuned in the Parrot model's loop: {}",
                     LoopStructure::PARROT.law()
                 );
-                print!("{}", format_table(&parrot));
+                out!(host, "{}", format_table(&parrot));
             }
             parrot
         };
@@ -585,7 +582,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             let ev = tuned_with(tune::profile_scenario(&base, r.profile)).map_err(fail)?;
             let label = format!("[{}/{n_kinds}] {} (cost map)", i + 1, r.profile);
             let total = (grid * grid) as u64;
-            let plots = with_progress(progress && grid > 0, label, "points", total, &ev, |tick| {
+            let plots = with_progress(host, progress && grid > 0, label, "points", total, &ev, |tick| {
                 plot::profile_plots(&ev, r, &opts, grid, tick)
             });
             extra.extend(plots.map_err(fail)?);
@@ -614,7 +611,7 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
             }
             let written = export::write_all(dir, &table, None, Vec::new()).map_err(fail)?;
             for w in &written.warnings {
-                eprintln!("warning: {w}");
+                tell!(host, "warning: {w}");
             }
             Ok(format!(
                 "; wrote the gain tables of the finished profiles to {} (not written, {why}: gains_parrot.m, \
@@ -633,15 +630,19 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
                 let kept = tables_only("they failed")?;
                 return Err(Failure::Run(format!("{m}{kept}")));
             }
+            Err(Failure::Fmu(m)) => {
+                let kept = tables_only("they failed")?;
+                return Err(Failure::Fmu(format!("{m}{kept}")));
+            }
             Err(other) => return Err(other),
         };
         let written = export::write_all(dir, &table, Some(&parrot), extra).map_err(fail)?;
         for w in &written.warnings {
-            eprintln!("warning: {w}");
+            tell!(host, "warning: {w}");
         }
         if !a.quiet {
             for p in &written.paths {
-                eprintln!("wrote {}", p.display());
+                tell!(host, "wrote {}", p.display());
             }
         }
     }
@@ -649,10 +650,10 @@ pub fn tune(a: TuneArgs) -> Result<(), Failure> {
 }
 
 /// `schedule`.
-pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
+pub fn schedule(a: ScheduleArgs, host: &dyn Host) -> Result<(), Failure> {
     let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
-    let grid = autotuner::schedule::altitudes(a.altitudes.0, a.altitudes.1, a.alt_step).map_err(fail)?;
+    let grid = crate::schedule::altitudes(a.altitudes.0, a.altitudes.1, a.alt_step).map_err(fail)?;
     for &k in &kinds {
         for &h in &grid {
             let mut a2 = a.scenario.clone();
@@ -672,8 +673,8 @@ pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
     };
     opts.validate().map_err(fail)?;
     let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
-    let backend = backend(&a.backend, a.quiet)?;
-    let make = |s: Scenario| -> autotuner::error::Result<Evaluator> {
+    let backend = backend(&a.backend, a.quiet, host)?;
+    let make = |s: Scenario| -> crate::error::Result<Evaluator> {
         match &robust {
             None => Evaluator::new(s, backend.clone()),
             Some((set, aggregate)) => {
@@ -685,37 +686,42 @@ pub fn schedule(a: ScheduleArgs) -> Result<(), Failure> {
     let mut schedules = Vec::new();
     for k in kinds {
         if !a.quiet {
-            eprintln!(
+            tell!(
+                host,
                 "schedule: tuning {k} at {} altitudes and {} midpoints ...",
                 grid.len(),
                 grid.len() - 1
             );
         }
-        schedules.push(autotuner::schedule::build(&base, k, &grid, &opts, &make).map_err(fail)?);
+        schedules.push(crate::schedule::build(&base, k, &grid, &opts, &make).map_err(fail)?);
     }
-    print!("{}", autotuner::schedule::format_report(&schedules));
-    report_worker_failures(&backend);
+    report_worker_failures(&backend, host);
+    let tool = format!("autotuner {}", env!("CARGO_PKG_VERSION"));
+    let doc = serde_json::json!({
+        "tool": tool,
+        "scenario": base.to_json(),
+        "robust": robust.map(|(set, aggregate)| serde_json::json!({"set": set, "aggregate": aggregate})),
+        "schedules": schedules,
+    });
+    if a.json {
+        outln!(host, "{}", json(&doc)?);
+    } else {
+        out!(host, "{}", crate::schedule::format_report(&schedules));
+    }
     if let Some(dir) = &a.out {
-        let tool = format!("autotuner {}", env!("CARGO_PKG_VERSION"));
-        let doc = serde_json::json!({
-            "tool": tool,
-            "scenario": base.to_json(),
-            "robust": robust.map(|(set, aggregate)| serde_json::json!({"set": set, "aggregate": aggregate})),
-            "schedules": schedules,
-        });
         let files = vec![
             (dir.join("schedule.json"), json(&doc)?),
-            (dir.join("schedule.csv"), autotuner::schedule::to_csv(&schedules)),
+            (dir.join("schedule.csv"), crate::schedule::to_csv(&schedules)),
             (
                 dir.join("gains_schedule.h"),
-                autotuner::schedule::to_c_header(&schedules, &tool),
+                crate::schedule::to_c_header(&schedules, &tool),
             ),
         ];
         std::fs::create_dir_all(dir).map_err(|e| Failure::Run(format!("{}: {e}", dir.display())))?;
         export::write_atomic(&files).map_err(fail)?;
         if !a.quiet {
             for (p, _) in &files {
-                eprintln!("wrote {}", p.display());
+                tell!(host, "wrote {}", p.display());
             }
         }
     }
@@ -769,8 +775,21 @@ pub fn scenario_set(a: &ScenarioSetArgs) -> Result<(ScenarioSet, Aggregate), Fai
     Ok((set, aggregate))
 }
 
-/// `simulate`.
-pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
+/// One closed-loop run of `simulate`: what it flew and what it recorded.
+pub struct Simulated {
+    /// The scenario flown (with the backend's metadata in the evaluator).
+    pub evaluator: Evaluator,
+    /// The gains flown.
+    pub gains: Gains,
+    /// The run's metrics.
+    pub metrics: Metrics,
+    /// The run's time series.
+    pub trace: Trace,
+}
+
+/// The run `simulate` writes: the flags' scenario and gains (default: the profile's Table 2
+/// gains) flown once with a trace.
+pub fn simulated(a: &SimulateArgs, host: &dyn Host) -> Result<Simulated, Failure> {
     let s = Scenario {
         initial_inputs: match a.initial_inputs {
             InitialInputsArg::Outputs => InitialInputs::Outputs,
@@ -783,9 +802,25 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
         None => tune::paper_gains(a.profile)
             .ok_or_else(|| Failure::Usage(format!("{} has no Table 2 gains: give --kp and --kd", a.profile)))?,
     };
-    let ev = Evaluator::new(s, backend(&a.backend, false)?).map_err(fail)?;
-    let run = ev.run(&gains, true).map_err(fail)?;
+    let evaluator = Evaluator::new(s, backend(&a.backend, false, host)?).map_err(fail)?;
+    let run = evaluator.run(&gains, true).map_err(fail)?;
     let trace = run.trace.ok_or_else(|| Failure::Run("no trace recorded".into()))?;
+    Ok(Simulated {
+        evaluator,
+        gains,
+        metrics: run.metrics,
+        trace,
+    })
+}
+
+/// `simulate`.
+pub fn simulate(a: SimulateArgs, host: &dyn Host) -> Result<(), Failure> {
+    let Simulated {
+        evaluator: ev,
+        gains,
+        metrics,
+        trace,
+    } = simulated(&a, host)?;
     let csv = trace.to_csv();
     let title = format!(
         "{}: Kp = {}, Kd = {}, Ki = {} ({})",
@@ -795,31 +830,37 @@ pub fn simulate(a: SimulateArgs) -> Result<(), Failure> {
         gains.ki,
         ev.backend_info().kind
     );
-    let marks = plot::Marks::of(ev.scenario(), &run.metrics);
+    let marks = plot::Marks::of(ev.scenario(), &metrics);
     let flight = plot::Flight::new("closed loop", &gains, Ok(trace), marks);
     let figure = plot::Figure13::new(title, ev.scenario(), vec![flight], true);
     let mut files = figure_files(&figure, &a.svg, &a.png)?;
     match &a.csv {
         Some(p) => files.push((p.clone(), csv.into_bytes())),
-        None => print!("{csv}"),
+        None => out!(host, "{csv}"),
     }
     write_files(&files)?;
-    eprintln!(
+    tell!(
+        host,
         "ISE {:.4e} m^2 s, peak error {:.4} m, undershoot {:.1} mm, energy {:.3} J",
-        run.metrics.ise,
-        run.metrics.peak_error,
-        run.metrics.undershoot * 1e3,
-        run.metrics.energy
+        metrics.ise,
+        metrics.peak_error,
+        metrics.undershoot * 1e3,
+        metrics.energy
     );
     Ok(())
 }
 
 /// The FMI 2.0 archives an SSP package carries: `--fmu-dir` or the bundle's `2.0/`, the plant
 /// from `--plant-fmu` when given.
-fn ssp_fmus(fmu_dir: &Option<PathBuf>, plant_fmu: &Option<PathBuf>, quiet: bool) -> Result<FmuPaths, Failure> {
+fn ssp_fmus(
+    fmu_dir: &Option<PathBuf>,
+    plant_fmu: &Option<PathBuf>,
+    quiet: bool,
+    host: &dyn Host,
+) -> Result<FmuPaths, Failure> {
     let mut paths = FmuPaths::in_dir(&match fmu_dir {
         Some(d) => d.clone(),
-        None => default_bundle(quiet)?.join("2.0"),
+        None => default_bundle(host, quiet)?.join("2.0"),
     });
     if let Some(p) = plant_fmu {
         paths.plant = p.clone();
@@ -843,20 +884,20 @@ fn fmus_failure(fmu_dir: &Option<PathBuf>, plant_fmu: &Option<PathBuf>, e: Error
 }
 
 /// `ssp`.
-pub fn ssp(a: SspArgs) -> Result<(), Failure> {
+pub fn ssp(a: SspArgs, host: &dyn Host) -> Result<(), Failure> {
     let s = scenario(a.profile, &a.scenario)?;
     let gains = match gains_of(&a.gains)? {
         Some(g) => g,
         None => tune::paper_gains(a.profile)
             .ok_or_else(|| Failure::Usage(format!("{} has no Table 2 gains: give --kp and --kd", a.profile)))?,
     };
-    let fmus = ssp_fmus(&a.fmu_dir, &a.plant_fmu, false)?;
+    let fmus = ssp_fmus(&a.fmu_dir, &a.plant_fmu, false, host)?;
     let bytes = ssp::archive(&s, &gains, &fmus).map_err(|e| match e {
         Error::Invalid { .. } => Failure::Usage(e.to_string()),
         e => fmus_failure(&a.fmu_dir, &a.plant_fmu, e),
     })?;
     export::write_atomic(&[(a.out.clone(), bytes)]).map_err(fail)?;
-    eprintln!("wrote {}", a.out.display());
+    tell!(host, "wrote {}", a.out.display());
     Ok(())
 }
 
@@ -888,11 +929,11 @@ fn write_files(files: &[(PathBuf, Vec<u8>)]) -> Result<(), Failure> {
 }
 
 /// `pareto`.
-pub fn pareto(a: ParetoArgs) -> Result<(), Failure> {
+pub fn pareto(a: ParetoArgs, host: &dyn Host) -> Result<(), Failure> {
     let descent = landing::Descent::landing(a.h_start).map_err(|e| Failure::Usage(e.to_string()))?;
-    let p = autotuner::energy::pareto(&Vehicle::rolling_spider(), descent, a.points, a.t_max)
+    let p = crate::energy::pareto(&Vehicle::rolling_spider(), descent, a.points, a.t_max)
         .map_err(|e| Failure::Usage(e.to_string()))?;
-    let csv = autotuner::energy::pareto_csv(&p);
+    let csv = crate::energy::pareto_csv(&p);
     let title = format!(
         "Least landing energy vs landing time from {} m (Rolling Spider)",
         a.h_start
@@ -904,15 +945,15 @@ pub fn pareto(a: ParetoArgs) -> Result<(), Failure> {
     let mut files = figure_files(&figure, &a.svg, &a.png)?;
     match &a.csv {
         Some(path) => files.push((path.clone(), csv.into_bytes())),
-        None => print!("{csv}"),
+        None => out!(host, "{csv}"),
     }
     write_files(&files)
 }
 
 /// `evaluate`.
-pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
+pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
     let given = gains_of(&a.gains)?;
-    let backend = backend(&a.backend, false)?;
+    let backend = backend(&a.backend, false, host)?;
     let mut out = Vec::new();
     for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
         let gains = match given.or_else(|| tune::paper_gains(kind)) {
@@ -939,53 +980,34 @@ pub fn evaluate(a: EvaluateArgs) -> Result<(), Failure> {
         };
         out.push((kind, ev.evaluate(&gains), validation));
     }
-    report_worker_failures(&backend);
+    report_worker_failures(&backend, host);
     if a.json {
         let v: Vec<_> = out
             .iter()
             .map(|(k, e, v)| serde_json::json!({"profile": k.as_str(), "evaluation": e, "validation": v}))
             .collect();
-        println!("{}", json(&v)?);
+        outln!(host, "{}", json(&v)?);
         return Ok(());
     }
     let rows: Vec<(String, &Evaluation)> = out.iter().map(|(k, e, _)| (k.as_str().to_string(), e)).collect();
-    print!("{}", evaluation_table(&rows));
+    out!(host, "{}", evaluation_table(&rows));
     for (_, _, v) in &out {
         if let Some(curve) = v {
-            println!();
-            print!("{}", robust::format_curve(curve));
+            outln!(host);
+            out!(host, "{}", robust::format_curve(curve));
         }
     }
     Ok(())
 }
 
-/// Makes the first Ctrl-C request `stop` (the tune keeps the profiles it finished and writes
-/// them) and a second one quit at once.
-fn stop_on_ctrl_c(stop: &Stop) {
-    let stop = stop.clone();
-    let installed = ctrlc::set_handler(move || {
-        if stop.requested() {
-            eprintln!("\nstopped again: quitting now, nothing more written");
-            std::process::exit(130);
-        }
-        eprintln!(
-            "\nstopping: the profile in progress is dropped, the finished ones are kept and written \
-             (Ctrl-C again to quit at once)"
-        );
-        stop.request();
-    });
-    if let Err(e) = installed {
-        eprintln!("note: Ctrl-C will end the tune without keeping its finished profiles: {e}");
-    }
-}
-
 /// How many runs the plant's worker processes lost, if any (each was reported when it
 /// happened).
-fn report_worker_failures(backend: &BackendSpec) {
+fn report_worker_failures(backend: &BackendSpec, host: &dyn Host) {
     if let BackendSpec::Fmu(set) = backend {
         let n = set.worker_failures();
         if n > 0 {
-            eprintln!(
+            tell!(
+                host,
                 "warning: {n} run{} failed in the plant's worker processes (each reported above) and {} scored as failed",
                 if n == 1 { "" } else { "s" },
                 if n == 1 { "was" } else { "were" }
@@ -998,7 +1020,7 @@ fn report_worker_failures(backend: &BackendSpec) {
 const ISOLATED: &str = "fmu 2.0 isolated";
 
 /// `bench`.
-pub fn bench(a: BenchArgs) -> Result<(), Failure> {
+pub fn bench(a: BenchArgs, host: &dyn Host) -> Result<(), Failure> {
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 3600.0) {
         return Err(Failure::Usage(format!(
             "--seconds = {} must be in (0, 3600]",
@@ -1007,7 +1029,7 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     }
     let root = match &a.fmu_root {
         Some(r) => r.clone(),
-        None => default_bundle(false)?,
+        None => default_bundle(host, false)?,
     };
     let s = Scenario {
         guidance: match a.guidance {
@@ -1030,7 +1052,7 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
     // The FMI 2.0 set again with QuadrotorPlant in a worker process: what isolation costs.
     let isolated = FmuSet::load_isolated(
         &FmuPaths::in_dir(&root.join("2.0")),
-        Some(Isolation::this_program().map_err(fail)?),
+        Some(Isolation::new(host.worker().map_err(Failure::Run)?, isolated::DEFAULT_TIMEOUT_S).map_err(fail)?),
     )
     .map_err(|e| fail(e.into()))?;
     let ev = Evaluator::new(s.clone(), BackendSpec::Fmu(isolated.clone())).map_err(fail)?;
@@ -1097,41 +1119,47 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
             .iter()
             .map(|(b, ns)| serde_json::json!({"backend": b, "ns_per_call": ns.ns_per_step, "cpu_ns_per_call": ns.cpu_ns_per_step}))
             .collect();
-        println!(
+        outln!(
+            host,
             "{}",
             json(
                 &serde_json::json!({"plant_step": plant, "empty_call": empty, "evaluations": evals, "tune": threads, "same_gains": same, "grid": grid})
             )?
         );
     } else {
-        println!("plant step (set thrust_cmd, doStep, get z, vz, az): wall time, CPU time (of this thread: not the worker's)");
+        outln!(host, "plant step (set thrust_cmd, doStep, get z, vz, az): wall time, CPU time (of this thread: not the worker's)");
         for (b, ns) in &plant_ns {
             let cpu = ns.cpu_ns_per_step.zip(native_ns.cpu_ns_per_step);
-            println!(
+            outln!(
+                host,
                 "{b:>16} {:>8.1} ns {:>6.1}x native   {}",
                 ns.ns_per_step,
                 ns.ns_per_step / native_ns.ns_per_step,
                 cpu.map_or("-".to_string(), |(c, n)| format!("{c:>8.1} ns {:>6.1}x native", c / n))
             );
         }
-        println!(
+        outln!(
+            host,
             "\nC call doing no work (get of no variables; isolated: a round trip to the worker): wall time, CPU time"
         );
         for (b, ns) in &empty_ns {
-            println!(
+            outln!(
+                host,
                 "{b:>16} {:>8.1} ns   {}",
                 ns.ns_per_step,
                 ns.cpu_ns_per_step.map_or("-".to_string(), |c| format!("{c:>8.1} ns"))
             );
         }
-        println!();
-        print!("{}", bench::format_report(&evals, &threads, same));
-        println!(
+        outln!(host);
+        out!(host, "{}", bench::format_report(&evals, &threads, same));
+        outln!(
+            host,
             "\noptimiser vs exhaustive {0}x{0} grid (native; closed-loop runs, every noise seed counted)",
             a.grid
         );
         for g in &grid {
-            println!(
+            outln!(
+                host,
                 "{:>20} tuned {:.4e} ({} runs)  grid best {:.4e} ({} points, {} runs)",
                 g["profile"].as_str().unwrap_or("?"),
                 g["tuned_cost"].as_f64().unwrap_or(f64::NAN),
@@ -1146,8 +1174,8 @@ pub fn bench(a: BenchArgs) -> Result<(), Failure> {
 }
 
 /// `methods`: the optimiser study (or, with --write-reference, its reference grids).
-pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
-    use autotuner::method_study::{self, Case, Reference};
+pub fn methods(a: MethodsArgs, host: &dyn Host) -> Result<(), Failure> {
+    use crate::method_study::{self, Case, Reference};
     const MAIN_JOB: [ProfileKind; 5] = [
         ProfileKind::MinimumTime,
         ProfileKind::MinimumEnergy,
@@ -1194,7 +1222,7 @@ pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
         let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
         let r = method_study::reference(&cases, &base, a.grid, &format!("autotuner {command}")).map_err(fail)?;
         write_files(&[(path.clone(), format!("{}\n", json(&r)?).into_bytes())])?;
-        eprintln!("methods: wrote {} cases to {}", r.cases.len(), path.display());
+        tell!(host, "methods: wrote {} cases to {}", r.cases.len(), path.display());
         return Ok(());
     }
     let text =
@@ -1203,9 +1231,9 @@ pub fn methods(a: MethodsArgs) -> Result<(), Failure> {
         serde_json::from_str(&text).map_err(|e| Failure::Usage(format!("--reference {}: {e}", path.display())))?;
     let trials = method_study::study(&cases, &reference, &candidates, &base).map_err(fail)?;
     if a.json {
-        println!("{}", json(&trials)?);
+        outln!(host, "{}", json(&trials)?);
     } else {
-        print!("{}", method_study::format_table(&trials, 1e-3));
+        out!(host, "{}", method_study::format_table(&trials, 1e-3));
     }
     Ok(())
 }

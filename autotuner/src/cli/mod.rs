@@ -1,9 +1,57 @@
-//! The command line: the clap definitions here, and in [`commands`] the body of each subcommand
-//! (arguments -> library calls -> output).
+//! The command line: the clap definitions here, the body of each subcommand in [`commands`]
+//! (arguments -> library calls -> output) and in [`host`] what the program running them
+//! provides. The `autotuner` binary parses its arguments into a [`Cli`] and gives it to [`run`]
+//! on a [`Terminal`]; the Python package does the same on its own host.
+
+/// `out!(host, "...", args)`: formatted text to the host's output.
+macro_rules! out {
+    ($h:expr, $($t:tt)*) => { $h.print(&format!($($t)*)) };
+}
+
+/// `outln!(host, "...", args)`: a formatted line to the host's output.
+macro_rules! outln {
+    ($h:expr) => { $h.print("\n") };
+    ($h:expr, $($t:tt)*) => { $h.print(&format!("{}\n", format_args!($($t)*))) };
+}
+
+/// `tell!(host, "...", args)`: a formatted message line to the host.
+macro_rules! tell {
+    ($h:expr, $($t:tt)*) => { $h.tell(&format!($($t)*)) };
+}
 
 pub mod commands;
+pub mod host;
 
+pub use host::{Host, Progress, Terminal};
+
+use crate::{beta_table, bundle, energy, table1, traces};
 use clap::{Parser, Subcommand, ValueEnum};
+use landing::beta::Family;
+use landing::{Descent, ProfileOptions, Vehicle};
+
+/// A failure and the exit code it maps to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Failure {
+    /// The arguments were wrong (exit 2).
+    Usage(String),
+    /// The work failed (exit 1).
+    Run(String),
+    /// An FMU failed to load, instantiate or step, or every run of it failed (exit 1).
+    Fmu(String),
+    /// The user stopped the work (Ctrl-C) and what was done is kept (exit 130, as for SIGINT).
+    Stopped(String),
+}
+
+impl Failure {
+    /// The exit code of the binary for this failure.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Run(_) | Failure::Fmu(_) => 1,
+            Failure::Stopped(_) => 130,
+        }
+    }
+}
 
 /// Optimal landing profiles and altitude-controller tuning for the Parrot Rolling Spider.
 #[derive(Debug, Parser)]
@@ -144,10 +192,10 @@ pub struct ScenarioArgs {
     pub h_end: f64,
     /// A landing's flare height \[m\]: where the profile ends and the final descent begins
     /// (with --h-end 0).
-    #[arg(long, default_value_t = autotuner::scenario::FLARE)]
+    #[arg(long, default_value_t = crate::scenario::FLARE)]
     pub flare: f64,
     /// A landing's final descent speed [m/s], in (0, 1] (with --h-end 0).
-    #[arg(long, default_value_t = autotuner::scenario::LAND_SPEED)]
+    #[arg(long, default_value_t = crate::scenario::LAND_SPEED)]
     pub land_speed: f64,
     /// Start of the descent \[s\].
     #[arg(long, default_value_t = 1.0)]
@@ -164,7 +212,7 @@ pub struct ScenarioArgs {
     pub undershoot_tol: Option<f64>,
     /// Tracking metric: ise, iae or itae.
     #[arg(long, default_value = "ise")]
-    pub metric: autotuner::scenario::Metric,
+    pub metric: crate::scenario::Metric,
     /// The profile's beta (default: the profile's own).
     #[arg(long)]
     pub beta: Option<f64>,
@@ -324,7 +372,7 @@ pub struct TuneArgs {
     /// Optimiser: nelder_mead (multi-start), particle_swarm, or grid_local (a coarse grid, then
     /// Nelder-Mead from its best points; docs/performance.md, "Which optimiser").
     #[arg(long, default_value = "nelder_mead")]
-    pub method: autotuner::tune::Method,
+    pub method: crate::tune::Method,
     /// Kp bounds LO,HI [N/m] (log-scaled search when LO > 0).
     #[arg(long, default_value = "0.1,20", value_parser = parse_interval)]
     pub kp_bounds: (f64, f64),
@@ -360,7 +408,7 @@ pub struct TuneArgs {
     /// Nelder-Mead stops when its simplex's costs agree to this relative spread (the standard
     /// deviation of their logarithms), in [0, 0.1]; 0: run every iteration (the search before
     /// this stop, bit for bit).
-    #[arg(long, default_value_t = autotuner::tune::REL_TOLERANCE)]
+    #[arg(long, default_value_t = crate::tune::REL_TOLERANCE)]
     pub rel_tolerance: f64,
     /// Points per axis of grid_local's coarse grid, in [2, 101].
     #[arg(long, default_value_t = 7)]
@@ -422,7 +470,7 @@ pub struct ScheduleArgs {
     #[arg(long, default_value_t = 100)]
     pub max_iters: u64,
     /// Nelder-Mead's relative stop, as `tune --rel-tolerance`.
-    #[arg(long, default_value_t = autotuner::tune::REL_TOLERANCE)]
+    #[arg(long, default_value_t = crate::tune::REL_TOLERANCE)]
     pub rel_tolerance: f64,
     /// Seed of the start points.
     #[arg(long, default_value_t = 1)]
@@ -438,6 +486,9 @@ pub struct ScheduleArgs {
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Print schedule.json instead of the report.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The scenario set of `tune --robust` and `schedule --robust`.
@@ -830,4 +881,110 @@ pub struct BetaTableArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = TableFormat::Text)]
     pub format: TableFormat,
+}
+
+/// Bad values of the user's arguments are usage errors.
+fn usage(e: landing::Error) -> Failure {
+    Failure::Usage(e.to_string())
+}
+
+/// Runs the command of `cli` on `host`.
+pub fn run(cli: Cli, host: &dyn Host) -> Result<(), Failure> {
+    let vehicle = Vehicle::rolling_spider();
+    match cli.command {
+        Command::Profiles(a) => {
+            let descent = Descent::new(a.h_start, a.h_end, 0.0).map_err(usage)?;
+            let settings = table1::Settings {
+                ts: a.ts,
+                window: a.window,
+                ..Default::default()
+            };
+            let rows = table1::rows(&vehicle, descent, settings).map_err(usage)?;
+            if a.json {
+                outln!(
+                    host,
+                    "{}",
+                    serde_json::to_string_pretty(&rows).map_err(|e| Failure::Run(e.to_string()))?
+                );
+            } else {
+                out!(host, "{}", table1::format_text(&rows, &descent));
+            }
+        }
+        Command::BetaTable(a) => {
+            let family = match a.family {
+                FamilyArg::FalseZero => Family::FalseZero,
+                FamilyArg::SpeedPenalty => Family::SpeedPenalty,
+            };
+            let rows = beta_table::rows(&vehicle, family, a.ts).map_err(usage)?;
+            match a.format {
+                TableFormat::Text => out!(host, "{}", beta_table::format_text(&rows, family)),
+                TableFormat::Csv => out!(host, "{}", beta_table::format_csv(&rows)),
+            }
+        }
+        Command::ReferenceTrace(a) => {
+            let descent = Descent::new(a.h_start, a.h_end, a.t_start).map_err(usage)?;
+            let options = ProfileOptions {
+                beta: a.beta,
+                t_land: a.t_land,
+                v_touchdown: a.v_touchdown,
+            };
+            out!(
+                host,
+                "{}",
+                traces::reference_csv(&vehicle, a.profile, descent, options, a.dt, a.stop).map_err(usage)?
+            );
+        }
+        Command::PlantTrace(a) => {
+            let text = std::fs::read_to_string(&a.thrust_table)
+                .map_err(|e| Failure::Usage(format!("--thrust-table {}: {e}", a.thrust_table.display())))?;
+            let thrust = traces::parse_thrust_table(&text)
+                .map_err(|e| Failure::Usage(format!("--thrust-table {}: {e}", a.thrust_table.display())))?;
+            let vehicle = Vehicle {
+                tau_motor: a.tau_motor,
+                ..vehicle
+            };
+            out!(
+                host,
+                "{}",
+                traces::plant_csv(&vehicle, a.z0, a.vz0, &thrust, a.dt).map_err(usage)?
+            );
+        }
+        Command::SensingTrace(a) => {
+            let text = std::fs::read_to_string(&a.states)
+                .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
+            let states = traces::parse_state_table(&text)
+                .map_err(|e| Failure::Usage(format!("--states {}: {e}", a.states.display())))?;
+            let config = a.sensor.apply(landing::SensorConfig {
+                sample_time: a.dt,
+                seed: a.seed,
+                ..landing::SensorConfig::rolling_spider()
+            });
+            out!(host, "{}", traces::sensing_csv(config, &states).map_err(usage)?);
+        }
+        Command::Pareto(a) => commands::pareto(a, host)?,
+        Command::EnergyTable(a) => {
+            let rows = energy::altitude_table(&vehicle).map_err(|e| Failure::Run(e.to_string()))?;
+            match a.format {
+                EnergyFormat::Csv => out!(host, "{}", energy::altitude_csv(&rows)),
+                EnergyFormat::C => out!(host, "{}", energy::altitude_c_header(&rows)),
+            }
+        }
+        Command::Tune(a) => commands::tune(a, host)?,
+        Command::Schedule(a) => commands::schedule(a, host)?,
+        Command::Simulate(a) => commands::simulate(a, host)?,
+        Command::Ssp(a) => commands::ssp(a, host)?,
+        Command::Evaluate(a) => commands::evaluate(a, host)?,
+        Command::Bench(a) => commands::bench(a, host)?,
+        Command::Methods(a) => commands::methods(a, host)?,
+        Command::PlantWorker(a) => {
+            crate::fmu::isolated::serve(&a.fmu, &a.socket).map_err(|m| Failure::Run(format!("plant worker: {m}")))?
+        }
+        Command::Bundle(a) => {
+            let workspace = a.workspace.unwrap_or_else(bundle::default_workspace);
+            for path in bundle::bundle(&workspace).map_err(Failure::Run)? {
+                outln!(host, "{}", path.display());
+            }
+        }
+    }
+    Ok(())
 }

@@ -417,28 +417,35 @@ impl Trace {
         self.energy.push(p.energy);
     }
 
+    /// Every signal with its CSV column name (units in the name's suffix), in the CSV's order.
+    pub fn columns(&self) -> [(&'static str, &[f64]); 11] {
+        [
+            ("t_s", &self.t),
+            ("z_ref_m", &self.z_ref),
+            ("z_m", &self.z),
+            ("vz_ref_m_s", &self.vz_ref),
+            ("vz_m_s", &self.vz),
+            ("z_meas_m", &self.z_meas),
+            ("vz_meas_m_s", &self.vz_meas),
+            ("z_sonar_m", &self.z_sonar),
+            ("thrust_cmd_n", &self.thrust_cmd),
+            ("thrust_n", &self.thrust),
+            ("energy_j", &self.energy),
+        ]
+    }
+
     /// CSV with a header line.
     pub fn to_csv(&self) -> String {
         use std::fmt::Write as _;
-        let mut s = String::from(
-            "t_s,z_ref_m,z_m,vz_ref_m_s,vz_m_s,z_meas_m,vz_meas_m_s,z_sonar_m,thrust_cmd_n,thrust_n,energy_j\n",
-        );
+        let columns = self.columns();
+        let names: Vec<&str> = columns.iter().map(|(name, _)| *name).collect();
+        let mut s = names.join(",");
+        s.push('\n');
         for i in 0..self.t.len() {
-            let _ = writeln!(
-                s,
-                "{},{},{},{},{},{},{},{},{},{},{}",
-                self.t[i],
-                self.z_ref[i],
-                self.z[i],
-                self.vz_ref[i],
-                self.vz[i],
-                self.z_meas[i],
-                self.vz_meas[i],
-                self.z_sonar[i],
-                self.thrust_cmd[i],
-                self.thrust[i],
-                self.energy[i]
-            );
+            for (j, (_, values)) in columns.iter().enumerate() {
+                let sep = if j + 1 == columns.len() { '\n' } else { ',' };
+                let _ = write!(s, "{}{sep}", values[i]);
+            }
         }
         s
     }

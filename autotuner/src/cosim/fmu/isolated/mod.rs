@@ -59,13 +59,4 @@ impl Isolation {
             timeout: Duration::from_secs_f64(timeout_s).max(Duration::from_micros(1)),
         })
     }
-
-    /// Workers started from this program (the `autotuner` binary), with the default timeout.
-    pub fn this_program() -> Result<Self> {
-        let exe = std::env::current_exe().map_err(|e| Error::Fmu {
-            fmu: "plant worker".into(),
-            message: format!("cannot find this program to start workers from: {e}"),
-        })?;
-        Self::new(exe, DEFAULT_TIMEOUT_S)
-    }
 }
