@@ -815,39 +815,43 @@ pub fn simulated(a: &SimulateArgs, host: &dyn Host) -> Result<Simulated, Failure
 
 /// `simulate`.
 pub fn simulate(a: SimulateArgs, host: &dyn Host) -> Result<(), Failure> {
-    let Simulated {
-        evaluator: ev,
-        gains,
-        metrics,
-        trace,
-    } = simulated(&a, host)?;
-    let csv = trace.to_csv();
-    let title = format!(
-        "{}: Kp = {}, Kd = {}, Ki = {} ({})",
-        a.profile,
-        gains.kp,
-        gains.kd,
-        gains.ki,
-        ev.backend_info().kind
-    );
-    let marks = plot::Marks::of(ev.scenario(), &metrics);
-    let flight = plot::Flight::new("closed loop", &gains, Ok(trace), marks);
-    let figure = plot::Figure13::new(title, ev.scenario(), vec![flight], true);
-    let mut files = figure_files(&figure, &a.svg, &a.png)?;
-    match &a.csv {
-        Some(p) => files.push((p.clone(), csv.into_bytes())),
-        None => out!(host, "{csv}"),
+    let s = simulated(&a, host)?;
+    write_simulation(&a, &s)?;
+    if a.csv.is_none() {
+        out!(host, "{}", s.trace.to_csv());
     }
-    write_files(&files)?;
+    let m = &s.metrics;
     tell!(
         host,
         "ISE {:.4e} m^2 s, peak error {:.4} m, undershoot {:.1} mm, energy {:.3} J",
-        metrics.ise,
-        metrics.peak_error,
-        metrics.undershoot * 1e3,
-        metrics.energy
+        m.ise,
+        m.peak_error,
+        m.undershoot * 1e3,
+        m.energy
     );
     Ok(())
+}
+
+/// The files of `simulate` that `a` asks for (`--csv`, `--svg`, `--png`), written whole or not
+/// at all.
+pub fn write_simulation(a: &SimulateArgs, s: &Simulated) -> Result<(), Failure> {
+    let ev = &s.evaluator;
+    let title = format!(
+        "{}: Kp = {}, Kd = {}, Ki = {} ({})",
+        a.profile,
+        s.gains.kp,
+        s.gains.kd,
+        s.gains.ki,
+        ev.backend_info().kind
+    );
+    let marks = plot::Marks::of(ev.scenario(), &s.metrics);
+    let flight = plot::Flight::new("closed loop", &s.gains, Ok(s.trace.clone()), marks);
+    let figure = plot::Figure13::new(title, ev.scenario(), vec![flight], true);
+    let mut files = figure_files(&figure, &a.svg, &a.png)?;
+    if let Some(p) = &a.csv {
+        files.push((p.clone(), s.trace.to_csv().into_bytes()));
+    }
+    write_files(&files)
 }
 
 /// The FMI 2.0 archives an SSP package carries: `--fmu-dir` or the bundle's `2.0/`, the plant
