@@ -54,7 +54,9 @@ from conftest import REPO, autotuner_bin, fmu_dir
 PAGES = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 AUTOTUNER = ("autotuner", "target/release/autotuner")
 PROGRAMS = (*AUTOTUNER, "scripts/run", "scripts/mutants", "scripts/valgrind", ".ci/run", "cargo", "git", "pytest",
-            "python3", ".venv/bin/python", "pythonfmu", "fmpy")
+            "python3", ".venv/bin/python", "pythonfmu", "fmpy", "python", "pip")
+# The venv scripts/run test installs the Python package's wheel into (before these tests run).
+WHEEL_VENV = REPO / "target" / "wheel-venv"
 SHELL_BLOCKS = ("sh", "bash", "shell", "console")
 
 # The cheaper budget a shown autotuner command runs with: each flag is appended when the command
@@ -286,8 +288,9 @@ def check_script_usage(words: list[str]):
     assert any(plain(u) == plain(" ".join(words)) for u in usages), f"{script}'s usage is {usages}"
 
 
-def check_python_script(words: list[str], tmp):
-    """The script's own argparse parser parses the shown arguments; the script stops there."""
+def check_python_script(words: list[str], tmp, python: str = sys.executable):
+    """The script's own argparse parser parses the shown arguments (run by `python`); the script
+    stops there."""
     path = REPO / words[1]
     code = ("import argparse, runpy, sys\n"
             "parse = argparse.ArgumentParser.parse_args\n"
@@ -298,8 +301,24 @@ def check_python_script(words: list[str], tmp):
             f"sys.argv = {[str(path), *words[2:]]!r}\n"
             f"sys.path.insert(0, {str(path.parent)!r})\n"
             f"runpy.run_path({str(path)!r}, run_name='__main__')\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp, timeout=120)
+    p = subprocess.run([python, "-c", code], capture_output=True, text=True, cwd=tmp, timeout=120)
     assert p.returncode == 0, f"{' '.join(words)}: the script's parser refuses it:\n{p.stderr}"
+
+
+def wheel_python() -> str:
+    python = WHEEL_VENV / "bin" / "python"
+    assert python.is_file(), f"{python}: scripts/run test builds the wheel and this venv before these tests"
+    return str(python)
+
+
+def check_pip_install(words: list[str]):
+    """`pip install WHEEL [packages]`: the wheel the glob names was built, and pip would install it
+    into the wheel's venv (a dry run, offline)."""
+    wheels = sorted(REPO.glob(words[2]))
+    assert len(wheels) == 1, f"{words[2]}: {len(wheels)} wheels built (scripts/run wheel builds one)"
+    p = subprocess.run([wheel_python(), "-m", "pip", "install", "--dry-run", "--no-deps", "--no-index",
+                        "--force-reinstall", str(wheels[0])], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, f"{' '.join(words)}:\n{p.stdout}{p.stderr}"
 
 
 def venv_env() -> dict:
@@ -349,6 +368,13 @@ def check(page: str, command: str, cli, subs, tmp, shown: list[str], budget, she
         assert p.returncode == 0, f"{command}: {p.stdout[-2000:]}{p.stderr[-2000:]}"
     elif words[0] in ("python3", ".venv/bin/python") and words[1].startswith("tests/"):
         check_python_script(words, tmp)
+    elif words[0] == "python" and words[1].startswith(("examples/", "python/benches/")):
+        check_python_script(words, tmp, wheel_python())
+    elif words[:2] == ["pip", "install"] and words[2].startswith("target/wheels/"):
+        check_pip_install(words)
+    elif words == ["scripts/run", "wheel"]:
+        script = (REPO / "scripts" / "run").read_text()
+        assert "\n  wheel)\n" in script and any(c == ["wheel"] for c in ci_commands()), "CI no longer builds the wheel"
     elif words[0] == "pythonfmu":
         assert any(s.split()[: len(words)] == words and s != command for s in shown), command
     elif words[:2] == ["fmpy", "validate"]:

@@ -1,5 +1,5 @@
 //! `landing_autotuner._core`: the native half of the Python package. It runs the autotuner's
-//! commands (the binary's own code, `autotuner::cli`) on a [`PyHost`] that collects their output
+//! commands (the binary's own code, `autotuner::cli`) on a host of its own (`PyHost`) that collects their output
 //! and messages for Python, shows progress through a Python callback, turns Ctrl-C into the
 //! tuner's stop, and finds the FMUs and the plant-worker program inside the wheel. The Python
 //! half (`landing_autotuner/__init__.py`) turns keyword arguments into the command line and the
@@ -9,6 +9,8 @@
 //! 50 ms slices, and between them calls the progress callback and checks for signals.
 
 use autotuner::cli::{self, Cli, Command, Failure, Host, Progress};
+use autotuner::fmu::isolated::Isolation;
+use autotuner::fmu::{FmuPaths, FmuSet, LoadError};
 use autotuner::stop::Stop;
 use clap::{ArgAction, CommandFactory, Parser};
 use pyo3::create_exception;
@@ -17,8 +19,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::{Mutex, MutexGuard};
-use std::time::Duration;
+use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::time::{Duration, SystemTime};
 
 create_exception!(
     _core,
@@ -35,6 +37,39 @@ create_exception!(
 
 /// How long the calling thread waits for the work between two looks at signals and progress.
 const POLL: Duration = Duration::from_millis(50);
+
+/// How many FMU sets the process keeps loaded between calls.
+const KEPT_SETS: usize = 8;
+
+/// An archive as it is on disk: its path, size and modification time (a rebuilt FMU is a new
+/// one).
+type ArchiveKey = (PathBuf, u64, Option<SystemTime>);
+
+/// A loaded set and the archives it was loaded from.
+type KeptSet = ([ArchiveKey; 4], FmuSet);
+
+/// The FMU sets loaded by earlier calls, newest last: loading the four archives (unzipping,
+/// loading the binaries, checking the variables) takes about 110 ms, a closed-loop run about
+/// 1 ms. Only in-process sets are kept: an isolated plant's worker counts its failures per
+/// command.
+fn loaded_sets() -> &'static Mutex<Vec<KeptSet>> {
+    static SETS: OnceLock<Mutex<Vec<KeptSet>>> = OnceLock::new();
+    SETS.get_or_init(|| Mutex::new(Vec::new()))
+}
+
+/// The key of `paths`, or None when an archive cannot be read (loading then reports it).
+fn archive_keys(paths: &FmuPaths) -> Option<[ArchiveKey; 4]> {
+    let key = |p: &PathBuf| {
+        let m = std::fs::metadata(p).ok()?;
+        Some((p.clone(), m.len(), m.modified().ok()))
+    };
+    Some([
+        key(&paths.plant)?,
+        key(&paths.reference)?,
+        key(&paths.sensing)?,
+        key(&paths.controller)?,
+    ])
+}
 
 /// One change of the progress display: (label, unit, done, total, runs).
 type Event = (String, String, u64, u64, u64);
@@ -98,6 +133,22 @@ impl Host for PyHost {
 
     fn worker(&self) -> Result<PathBuf, String> {
         Ok(self.worker.clone())
+    }
+
+    fn load_fmus(&self, paths: &FmuPaths, isolation: Option<Isolation>) -> Result<FmuSet, LoadError> {
+        let Some(key) = archive_keys(paths).filter(|_| isolation.is_none()) else {
+            return FmuSet::load_isolated(paths, isolation);
+        };
+        if let Some((_, set)) = lock(loaded_sets()).iter().find(|(k, _)| *k == key) {
+            return Ok(set.clone());
+        }
+        let set = FmuSet::load_isolated(paths, None)?;
+        let mut sets = lock(loaded_sets());
+        if sets.len() == KEPT_SETS {
+            sets.remove(0);
+        }
+        sets.push((key, set.clone()));
+        Ok(set)
     }
 }
 

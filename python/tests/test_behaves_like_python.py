@@ -129,3 +129,20 @@ def test_warnings_of_the_command_are_python_warnings():
         with pytest.raises(lt.FmuError):
             lt.tune(profile="minimum_time", plant_fmu=lt.fmu_path("QuadrotorPlant"), fmu_timeout=1e-6, starts=1,
                     max_iters=4, noise_seeds=1)
+
+
+def test_loaded_fmus_are_kept_between_calls_until_an_archive_changes(tmp_path):
+    import shutil
+
+    folder = tmp_path / "fmus"
+    shutil.copytree(lt.fmu_path("QuadrotorPlant").parent, folder)
+
+    def plant_version() -> str:
+        backend = lt.tune(profile="minimum_time", starts=1, max_iters=3, fmu_dir=folder).raw["backend"]
+        return next(f["fmi_version"] for f in backend["fmus"] if f["role"] == "plant")
+
+    assert plant_version() == "2.0"
+    assert plant_version() == "2.0"
+    # The same path, another archive (the FMI 3.0 plant): loaded anew, not the kept set.
+    shutil.copyfile(lt.fmu_path("QuadrotorPlant", fmi_version="3.0"), folder / "QuadrotorPlant.fmu")
+    assert plant_version() == "3.0"

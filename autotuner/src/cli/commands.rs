@@ -160,17 +160,19 @@ pub fn backend(a: &BackendArgs, quiet: bool, host: &dyn Host) -> Result<BackendS
             if let Some(p) = &a.plant_fmu {
                 paths.plant = p.clone();
             }
-            let set = FmuSet::load_isolated(&paths, isolation).map_err(|e| match (&a.plant_fmu, e.part) {
-                (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
-                _ => {
-                    let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
-                    if given {
-                        Failure::Usage(m)
-                    } else {
-                        Failure::Fmu(m)
+            let set = host
+                .load_fmus(&paths, isolation)
+                .map_err(|e| match (&a.plant_fmu, e.part) {
+                    (Some(p), Part::Plant) => Failure::Usage(format!("--plant-fmu {}: {}", p.display(), e.error)),
+                    _ => {
+                        let m = format!("--fmu-dir {}: {}", dir.display(), e.error);
+                        if given {
+                            Failure::Usage(m)
+                        } else {
+                            Failure::Fmu(m)
+                        }
                     }
-                }
-            })?;
+                })?;
             if !quiet {
                 for note in set.plant_notes() {
                     tell!(host, "note: plant {}: {note}", paths.plant.display());

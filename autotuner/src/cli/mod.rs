@@ -3,6 +3,10 @@
 //! provides. The `autotuner` binary parses its arguments into a [`Cli`] and gives it to [`run`]
 //! on a [`Terminal`]; the Python package does the same on its own host.
 
+// The doc comments of the argument structs are the command line's help text (clap reads them),
+// written for a terminal: `<profile>.ssp` there is a placeholder, not an HTML tag.
+#![allow(rustdoc::invalid_html_tags)]
+
 /// `out!(host, "...", args)`: formatted text to the host's output.
 macro_rules! out {
     ($h:expr, $($t:tt)*) => { $h.print(&format!($($t)*)) };
