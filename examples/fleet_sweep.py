@@ -18,6 +18,7 @@ import argparse
 import csv
 import itertools
 import os
+import statistics
 import sys
 import time
 from typing import Any, Dict, List, Optional, Tuple
@@ -32,6 +33,9 @@ VARIANTS: Dict[str, Dict[str, float]] = {
     "payload_tired": {"plant_mass": 0.078, "plant_omega_max": 2400.0},
 }
 PROFILES = ("minimum_time", "minimum_energy", "velocity_penalized", "energy_optimal")
+#: The profiles by how long their tunes take, longest first (minimum_time's spend the most
+#: closed-loop runs): submitted in this order, the last task to finish is a short one.
+LONGEST_FIRST = ("minimum_time", "energy_optimal", "minimum_energy", "velocity_penalized")
 
 
 def tune_one(variant: str, profile: str, budget: Dict[str, Any]) -> Dict[str, Any]:
@@ -56,10 +60,15 @@ def tune_one(variant: str, profile: str, budget: Dict[str, Any]) -> Dict[str, An
 
 
 def sweep(client: Any, variants: List[str], profiles: List[str], budget: Dict[str, Any]) -> List[Dict[str, Any]]:
-    """Every (variant, profile) as a task on `client`; the rows in sweep order."""
+    """Every (variant, profile) as a task on `client`, the longest first; the rows in sweep order."""
     pairs = list(itertools.product(variants, profiles))
-    futures = client.map(tune_one, [v for v, _ in pairs], [p for _, p in pairs], budget=budget, pure=False)
-    rows: List[Dict[str, Any]] = client.gather(futures)
+    order = sorted(range(len(pairs)), key=lambda i: LONGEST_FIRST.index(pairs[i][1]))
+    futures = client.map(tune_one, [pairs[i][0] for i in order], [pairs[i][1] for i in order], budget=budget,
+                         pure=False)
+    done: List[Dict[str, Any]] = client.gather(futures)
+    rows: List[Dict[str, Any]] = [{}] * len(pairs)
+    for i, row in zip(order, done):
+        rows[i] = row
     return rows
 
 
@@ -102,9 +111,12 @@ def main() -> None:
     parser.add_argument("--max-iters", type=int, help="iterations per start (default: the tuner's)")
     parser.add_argument("--csv", help="write the table here (default: stdout)")
     parser.add_argument("--compare", action="store_true", help="time the sweep on 1 worker and on --workers")
+    parser.add_argument("--rounds", type=int, default=1, help="with --compare: alternating rounds (median)")
     args = parser.parse_args()
     if args.workers < 1:
         parser.error(f"--workers = {args.workers}: must be at least 1")
+    if args.rounds < 1:
+        parser.error(f"--rounds = {args.rounds}: must be at least 1")
     variants = args.variant or list(VARIANTS)
     profiles = args.profile or list(PROFILES)
     budget = {k: v for k, v in {"starts": args.starts, "max_iters": args.max_iters}.items() if v is not None}
@@ -116,12 +128,19 @@ def main() -> None:
         with Client(args.scheduler) as client:
             rows = sweep(client, variants, profiles, budget)
     elif args.compare:
-        one, t1 = timed_sweep(1, variants, profiles, budget)
-        rows, tn = timed_sweep(args.workers, variants, profiles, budget)
-        if one != rows:
-            raise SystemExit("the sweep differs between 1 and %d workers" % args.workers)
-        print(f"{len(rows)} tunes: 1 worker {t1:.2f} s, {args.workers} workers {tn:.2f} s, "
-              f"speed-up {t1 / tn:.2f}x (same table)", file=sys.stderr)
+        ones, ns = [], []
+        for _ in range(args.rounds):
+            one, t1 = timed_sweep(1, variants, profiles, budget)
+            rows, tn = timed_sweep(args.workers, variants, profiles, budget)
+            if one != rows:
+                raise SystemExit("the sweep differs between 1 and %d workers" % args.workers)
+            ones.append(t1)
+            ns.append(tn)
+            print(f"{len(rows)} tunes: 1 worker {t1:.2f} s, {args.workers} workers {tn:.2f} s, "
+                  f"speed-up {t1 / tn:.2f}x (same table)", file=sys.stderr)
+        t1, tn = statistics.median(ones), statistics.median(ns)
+        print(f"median of {args.rounds} alternating rounds: 1 worker {t1:.2f} s, {args.workers} workers "
+              f"{tn:.2f} s, speed-up {t1 / tn:.2f}x", file=sys.stderr)
     else:
         rows, took = timed_sweep(args.workers, variants, profiles, budget)
         print(f"{len(rows)} tunes on {args.workers} workers: {took:.2f} s", file=sys.stderr)

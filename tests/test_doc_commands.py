@@ -370,7 +370,7 @@ def check(page: str, command: str, cli, subs, tmp, shown: list[str], budget, she
         check_python_script(words, tmp)
     elif words[0] == "python" and words[1].startswith(("examples/", "python/benches/")):
         check_python_script(words, tmp, wheel_python())
-    elif words[:2] == ["pip", "install"] and words[2].startswith("target/wheels/"):
+    elif words[:2] == ["pip", "install"] and len(words) > 2 and words[2].startswith("target/wheels/"):
         check_pip_install(words)
     elif words == ["scripts/run", "wheel"]:
         script = (REPO / "scripts" / "run").read_text()

@@ -87,3 +87,21 @@ def test_the_python_snippets_of_the_readme_and_the_guide_run(tmp_path):
             assert p.returncode == 0, f"{page.name}:\n{block}\n{p.stderr}"
             ran += 1
     assert ran >= 2
+
+
+def test_the_python_package_snippets_run(tmp_path):
+    """Every ```python block that imports landing_autotuner runs as shown, in the venv that
+    scripts/run test installs the wheel into (before these tests)."""
+    import subprocess
+
+    python = REPO / "target" / "wheel-venv" / "bin" / "python"
+    assert python.is_file(), f"{python}: scripts/run test builds the wheel and this venv first"
+    ran = 0
+    for page in (REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))):
+        for block in re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S):
+            if "import landing_autotuner" not in block:
+                continue
+            p = subprocess.run([str(python), "-c", block], capture_output=True, text=True, cwd=tmp_path, timeout=600)
+            assert p.returncode == 0, f"{page.name}:\n{block}\n{p.stderr}"
+            ran += 1
+    assert ran >= 2

@@ -146,3 +146,19 @@ def test_loaded_fmus_are_kept_between_calls_until_an_archive_changes(tmp_path):
     # The same path, another archive (the FMI 3.0 plant): loaded anew, not the kept set.
     shutil.copyfile(lt.fmu_path("QuadrotorPlant", fmi_version="3.0"), folder / "QuadrotorPlant.fmu")
     assert plant_version() == "3.0"
+
+
+def test_ctrl_c_keeps_and_writes_the_profiles_a_tune_finished(tmp_path):
+    out = tmp_path / "gains"
+
+    def interrupt_on_the_second(p: lt.Progress) -> None:
+        if p.label.startswith("[2/2]") and p.done == 0:
+            _thread.interrupt_main()  # what Ctrl-C does
+
+    with pytest.raises(KeyboardInterrupt):
+        lt.tune(profile=["minimum_time", "minimum_energy"], starts=2, max_iters=20, heatmap_grid=0, out=out,
+                progress=interrupt_on_the_second)
+    import json
+
+    table = json.loads((out / "gains.json").read_text())
+    assert [p["profile"] for p in table["profiles"]] == ["minimum_time"]
