@@ -1,8 +1,9 @@
 //! `landing_autotuner._core`: the native half of the Python package. It runs the autotuner's
-//! commands (the binary's own code, `autotuner::cli`) on a host of its own (`PyHost`) that collects their output
-//! and messages for Python, shows progress through a Python callback, turns Ctrl-C into the
-//! tuner's stop, and finds the FMUs and the plant-worker program inside the wheel. The Python
-//! half (`landing_autotuner/__init__.py`) turns keyword arguments into the command line and the
+//! commands (the binary's own code, `autotuner::cli`) on a host of its own (`PyHost`) that
+//! collects their output and messages for Python, shows progress through a Python callback,
+//! turns Ctrl-C into the tuner's stop, finds the FMUs and the plant-worker program inside the
+//! wheel, and keeps loaded FMU sets between calls. The Python half
+//! (`landing_autotuner/__init__.py`) turns keyword arguments into the command line and the
 //! output into Python objects.
 //!
 //! The work runs on a thread of its own with the GIL released; the calling thread waits in
@@ -49,9 +50,9 @@ type ArchiveKey = (PathBuf, u64, Option<SystemTime>);
 type KeptSet = ([ArchiveKey; 4], FmuSet);
 
 /// The FMU sets loaded by earlier calls, newest last: loading the four archives (unzipping,
-/// loading the binaries, checking the variables) takes about 110 ms, a closed-loop run about
-/// 1 ms. Only in-process sets are kept: an isolated plant's worker counts its failures per
-/// command.
+/// loading the binaries, checking the variables) takes about 110 ms, a whole `simulate()` call
+/// with a kept set about 3 ms (docs/python.md). Only in-process sets are kept: an isolated
+/// plant's workers count their failures per command.
 fn loaded_sets() -> &'static Mutex<Vec<KeptSet>> {
     static SETS: OnceLock<Mutex<Vec<KeptSet>>> = OnceLock::new();
     SETS.get_or_init(|| Mutex::new(Vec::new()))
