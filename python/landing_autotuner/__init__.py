@@ -124,16 +124,18 @@ def _call(
         out, messages = _core.run(argv, str(_BUNDLE), str(_WORKER), shown)
     except BaseException as e:
         # A failed command's notes and warnings ride on its exception.
-        _warn(getattr(e, "messages", []))
+        _warn(getattr(e, "messages", []), 3)
         raise
-    _warn(messages)
+    _warn(messages, 3)
     return out, messages
 
 
-def _warn(messages: List[str]) -> None:
+def _warn(messages: List[str], stacklevel: int) -> None:
+    """The command's warnings as RuntimeWarnings, pointing `stacklevel` frames up (the user's
+    call of the public function)."""
     for m in messages:
         if m.startswith("warning: "):
-            warnings.warn(m[len("warning: "):], RuntimeWarning, stacklevel=3)
+            warnings.warn(m[len("warning: "):], RuntimeWarning, stacklevel=stacklevel + 1)
 
 
 def tune(*, progress: Optional[ProgressCallback] = None, **options: Any) -> TuneResult:
@@ -167,9 +169,9 @@ def simulate(**options: Any) -> Trace:
     try:
         pairs, metrics, (kp, ki, kd), messages = _core.simulate(argv, str(_BUNDLE), str(_WORKER))
     except BaseException as e:
-        _warn(getattr(e, "messages", []))
+        _warn(getattr(e, "messages", []), 2)
         raise
-    _warn(messages)
+    _warn(messages, 2)
     profile = options.get("profile") or _options.options("simulate")["profile"][2] or ""
     return Trace(str(profile), Gains(kp, ki, kd), json.loads(metrics), columns(pairs), messages)
 

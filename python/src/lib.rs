@@ -10,7 +10,7 @@
 //! 50 ms slices, and between them calls the progress callback and checks for signals.
 
 use autotuner::cli::{self, Cli, Command, Failure, Host, Progress};
-use autotuner::fmu::isolated::Isolation;
+use autotuner::fmu::isolated::{Isolation, Report};
 use autotuner::fmu::{FmuPaths, FmuSet, LoadError};
 use autotuner::stop::Stop;
 use clap::{ArgAction, CommandFactory, Parser};
@@ -20,7 +20,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, SystemTime};
 
 create_exception!(
@@ -87,7 +87,8 @@ type OptionSpec = (String, String, String, Option<String>);
 /// The host of a command called from Python.
 struct PyHost {
     out: Mutex<String>,
-    messages: Mutex<Vec<String>>,
+    /// Shared with the reports of isolated plants' workers ([`Host::report`]).
+    messages: Arc<Mutex<Vec<String>>>,
     /// Whether a progress callback was given.
     show: bool,
     /// The progress events the calling thread has not shown yet, oldest first.
@@ -134,6 +135,11 @@ impl Host for PyHost {
 
     fn worker(&self) -> Result<PathBuf, String> {
         Ok(self.worker.clone())
+    }
+
+    fn report(&self) -> Report {
+        let messages = Arc::clone(&self.messages);
+        Report::to(move |line| lock(&messages).push(line.to_string()))
     }
 
     fn load_fmus(&self, paths: &FmuPaths, isolation: Option<Isolation>) -> Result<FmuSet, LoadError> {
@@ -264,7 +270,7 @@ fn with_messages(py: Python<'_>, e: PyErr, messages: &[String]) -> PyErr {
 fn host(bundle: PathBuf, worker: PathBuf, show: bool) -> PyHost {
     PyHost {
         out: Mutex::new(String::new()),
-        messages: Mutex::new(Vec::new()),
+        messages: Arc::new(Mutex::new(Vec::new())),
         show,
         events: Mutex::new(Vec::new()),
         stop: Stop::new(),

@@ -59,7 +59,7 @@ def test_bad_input_raises_a_python_exception_naming_it(call, error, words):
         assert w in str(e.value), (w, str(e.value))
 
 
-@pytest.mark.filterwarnings("ignore:.*failed in the plant's worker processes")
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the runs' reports: test_warnings_of_the_command_...
 def test_a_failing_fmu_raises_fmu_error():
     # Every call of the isolated plant times out: every run fails, in the FMU's worker.
     with pytest.raises(lt.FmuError, match="every run of the tuned gains failed") as e:
@@ -124,11 +124,22 @@ def test_ctrl_c_stops_a_tune_and_raises_keyboard_interrupt():
     timer.join()
 
 
-def test_warnings_of_the_command_are_python_warnings():
-    with pytest.warns(RuntimeWarning, match="run.* failed in the plant's worker"):
-        with pytest.raises(lt.FmuError):
+def test_warnings_of_the_command_are_python_warnings(capfd):
+    with pytest.warns(RuntimeWarning) as caught:
+        with pytest.raises(lt.FmuError) as e:
             lt.tune(profile="minimum_time", plant_fmu=lt.fmu_path("QuadrotorPlant"), fmu_timeout=1e-6, starts=1,
                     max_iters=4, noise_seeds=1)
+    texts = [str(w.message) for w in caught]
+    # Each failed run's report (from the workers' threads), then the count at the end.
+    runs = [t for t in texts if "did not answer within 0.000001 s (--fmu-timeout) and was killed" in t]
+    assert runs and all("the run is scored as failed" in t for t in runs), texts
+    assert texts[-1].endswith("failed in the plant's worker processes (each reported above) and were scored as failed")
+    assert len(runs) == int(texts[-1].split()[0])
+    assert [m for m in e.value.messages if m.startswith("warning: ")] == ["warning: " + t for t in texts]
+    # They point at the caller's line, not into the package.
+    assert {w.filename for w in caught} == {__file__}
+    # Nothing of it went to the process's stderr.
+    assert "did not answer" not in capfd.readouterr().err
 
 
 def test_loaded_fmus_are_kept_between_calls_until_an_archive_changes(tmp_path):

@@ -195,12 +195,14 @@ fn isolation(a: &BackendArgs, host: &dyn Host) -> Result<Option<Isolation>, Fail
         (true, t) => {
             let worker = host.worker().map_err(Failure::Run)?;
             let timeout = t.unwrap_or(isolated::DEFAULT_TIMEOUT_S);
-            let iso = Isolation::new(worker, timeout).map_err(|_| {
-                Failure::Usage(format!(
-                    "--fmu-timeout = {timeout} is out of range: must be finite and in (0, {}] s",
-                    isolated::MAX_TIMEOUT_S
-                ))
-            })?;
+            let iso = Isolation::new(worker, timeout)
+                .map(|i| i.reporting_to(host.report()))
+                .map_err(|_| {
+                    Failure::Usage(format!(
+                        "--fmu-timeout = {timeout} is out of range: must be finite and in (0, {}] s",
+                        isolated::MAX_TIMEOUT_S
+                    ))
+                })?;
             Ok(Some(iso))
         }
     }
@@ -1058,7 +1060,11 @@ pub fn bench(a: BenchArgs, host: &dyn Host) -> Result<(), Failure> {
     // The FMI 2.0 set again with QuadrotorPlant in a worker process: what isolation costs.
     let isolated = FmuSet::load_isolated(
         &FmuPaths::in_dir(&root.join("2.0")),
-        Some(Isolation::new(host.worker().map_err(Failure::Run)?, isolated::DEFAULT_TIMEOUT_S).map_err(fail)?),
+        Some(
+            Isolation::new(host.worker().map_err(Failure::Run)?, isolated::DEFAULT_TIMEOUT_S)
+                .map_err(fail)?
+                .reporting_to(host.report()),
+        ),
     )
     .map_err(|e| fail(e.into()))?;
     let ev = Evaluator::new(s.clone(), BackendSpec::Fmu(isolated.clone())).map_err(fail)?;

@@ -4,7 +4,7 @@
 //! commands on a host of its own, so both give the same numbers.
 
 use crate::bundle;
-use crate::fmu::isolated::Isolation;
+use crate::fmu::isolated::{Isolation, Report};
 use crate::fmu::{FmuPaths, FmuSet, LoadError};
 use crate::stop::Stop;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -26,6 +26,11 @@ pub trait Host: Sync {
     fn bundle(&self, quiet: bool) -> Result<PathBuf, String>;
     /// The program whose hidden `plant-worker` subcommand serves isolated plants.
     fn worker(&self) -> Result<PathBuf, String>;
+    /// Where an isolated plant's report of a failed run goes as it happens (a line like
+    /// [`Host::tell`]'s, from any thread, also after the command; default: stderr).
+    fn report(&self) -> Report {
+        Report::default()
+    }
     /// The FMUs of `paths`, loaded ([`FmuSet::load_isolated`]); a host that runs many commands
     /// may keep them loaded between commands.
     fn load_fmus(&self, paths: &FmuPaths, isolation: Option<Isolation>) -> Result<FmuSet, LoadError> {

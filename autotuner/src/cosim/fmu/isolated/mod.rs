@@ -22,6 +22,7 @@ pub use serve::serve;
 
 use crate::error::{Error, Result};
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Duration;
 
 /// The default bound on one call to an isolated plant \[s\] (`--fmu-timeout`): far above a
@@ -31,8 +32,9 @@ pub const DEFAULT_TIMEOUT_S: f64 = 10.0;
 /// The largest timeout accepted \[s\]: one day.
 pub const MAX_TIMEOUT_S: f64 = 86_400.0;
 
-/// How an isolated plant runs: which program serves it and how long one call may take.
-#[derive(Debug, Clone, PartialEq)]
+/// How an isolated plant runs: which program serves it, how long one call may take, and
+/// where the report of a failed run goes.
+#[derive(Debug, Clone)]
 pub struct Isolation {
     /// The worker program: the autotuner binary, started as `WORKER plant-worker --fmu FILE
     /// --socket PATH`.
@@ -40,6 +42,37 @@ pub struct Isolation {
     /// The longest one call (or one batch of calls: a controller period) may take before the
     /// worker is killed and the run scored as failed.
     pub timeout: Duration,
+    /// Where each failed run's report goes, as it happens (default: stderr).
+    pub report: Report,
+}
+
+/// A sink for the one-line reports of runs whose worker died or hung.
+#[derive(Clone)]
+pub struct Report(Arc<dyn Fn(&str) + Send + Sync>);
+
+impl Report {
+    /// Reports go to `sink`.
+    pub fn to(sink: impl Fn(&str) + Send + Sync + 'static) -> Self {
+        Report(Arc::new(sink))
+    }
+
+    /// Gives `line` to the sink.
+    pub fn line(&self, line: &str) {
+        (self.0)(line)
+    }
+}
+
+impl Default for Report {
+    /// Each report on its own line on stderr.
+    fn default() -> Self {
+        Report::to(|line| eprintln!("{line}"))
+    }
+}
+
+impl std::fmt::Debug for Report {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Report")
+    }
 }
 
 impl Isolation {
@@ -57,6 +90,12 @@ impl Isolation {
             worker: worker.into(),
             // A socket's read timeout cannot be zero: below 1 us, 1 us.
             timeout: Duration::from_secs_f64(timeout_s).max(Duration::from_micros(1)),
+            report: Report::default(),
         })
+    }
+
+    /// The same, with failed runs reported to `report`.
+    pub fn reporting_to(self, report: Report) -> Self {
+        Isolation { report, ..self }
     }
 }

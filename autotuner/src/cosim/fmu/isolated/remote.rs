@@ -11,7 +11,7 @@
 
 use super::channel::Channel;
 use super::wire::{Call, Cursor, Expect, Frame, Value};
-use super::Isolation;
+use super::{Isolation, Report};
 use crate::cosim::fmu::contract::Var;
 use crate::cosim::fmu::instance::Calls;
 use crate::error::{Error, Result};
@@ -93,6 +93,8 @@ pub struct Remote {
     dead: Option<Error>,
     /// Worker failures of the set this instance belongs to (counted once it is ready).
     failures: Arc<AtomicU64>,
+    /// Where a failed run's report goes.
+    report: Report,
     ready: bool,
     /// Holds the socket's directory.
     _dir: tempfile::TempDir,
@@ -178,6 +180,7 @@ impl Remote {
             run: String::new(),
             dead: None,
             failures,
+            report: iso.report.clone(),
             ready: false,
             _dir: dir,
         };
@@ -348,7 +351,9 @@ impl Remote {
         };
         if self.ready {
             self.failures.fetch_add(1, Ordering::Relaxed);
-            eprintln!("warning: {e}; the run is scored as failed and the next run starts a new worker");
+            self.report.line(&format!(
+                "warning: {e}; the run is scored as failed and the next run starts a new worker"
+            ));
         }
         self.dead = Some(copy(&e));
         e
