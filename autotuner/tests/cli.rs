@@ -1452,3 +1452,42 @@ fn isolation_flags_are_checked_before_any_work() {
     let r = run(&["evaluate", "--backend", "native", "--isolate"]);
     assert_fails(&r, 2, "--isolate", &["need --backend fmu"]);
 }
+
+#[test]
+fn a_flag_that_another_flag_leaves_unused_is_still_checked() {
+    // Each was ignored before: --ki without --kp/--kd, the scenario set's flags without
+    // --robust or --validate, --flare and --land-speed in a hover, --alt-step's NaN named as
+    // --altitudes. A bad value is refused (exit 2) naming the flag, before any work.
+    for (args, named) in [
+        (&["evaluate", "--backend", "native", "--ki", "NaN"][..], "--ki"),
+        (&["simulate", "--backend", "native", "--flare", "NaN"], "flare"),
+        (
+            &["evaluate", "--backend", "native", "--land-speed", "inf"],
+            "land_speed",
+        ),
+        (&["evaluate", "--backend", "native", "--mass-range", "NaN,NaN"], "mass"),
+        (
+            &["tune", "--backend", "native", "--worst-weight", "inf"],
+            "worst_weight",
+        ),
+        (
+            &["schedule", "--backend", "native", "--cvar-alpha", "NaN"],
+            "cvar_alpha",
+        ),
+        (&["schedule", "--backend", "native", "--alt-step", "NaN"], "alt_step"),
+    ] {
+        let r = run(args);
+        assert_fails(&r, 2, named, &[]);
+    }
+    // The defaults of those flags stay valid in a hover and without --robust.
+    let r = run(&[
+        "evaluate",
+        "--backend",
+        "native",
+        "--profile",
+        "minimum_time",
+        "--noise-seeds",
+        "1",
+    ]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}

@@ -4,6 +4,7 @@ while Rust works, progress through a callback, Ctrl-C as KeyboardInterrupt, the 
 from __future__ import annotations
 
 import _thread
+import math
 import threading
 import time
 
@@ -173,3 +174,31 @@ def test_ctrl_c_keeps_and_writes_the_profiles_a_tune_finished(tmp_path):
 
     table = json.loads((out / "gains.json").read_text())
     assert [p["profile"] for p in table["profiles"]] == ["minimum_time"]
+
+
+@pytest.mark.parametrize("command", ["tune", "evaluate", "simulate", "schedule", "profiles", "reference-trace"])
+def test_no_numeric_option_takes_nan_infinity_or_a_huge_negative(command):
+    """Every numeric option of the command, given NaN, infinity or -1e300 (a pair for a range),
+    is refused before any work, naming itself; none is ignored because another flag is absent
+    (--ki without --kp/--kd, the scenario set's flags without --robust, --flare in a hover)."""
+    from landing_autotuner import _options
+
+    call = {"tune": lt.tune, "evaluate": lt.evaluate, "simulate": lt.simulate, "schedule": lt.schedule,
+            "profiles": lt.profiles, "reference-trace": lt.reference_trace}[command]
+    base = {"profile": "minimum_time"} if command in ("reference-trace", "tune", "schedule") else {}
+    tried = 0
+    for name, (kind, _help, default) in _options.options(command).items():
+        if kind != "value" or default is None or name in base:
+            continue
+        try:
+            float(default.split(",")[0])
+        except ValueError:
+            continue  # not a number (a path, a profile, a mode)
+        for bad in (math.nan, math.inf, -1e300):
+            value = (bad, bad) if "," in default else bad
+            with pytest.raises(ValueError) as e:
+                call(**{name: value}, **base)
+            flag = name.replace("_", "-")
+            assert any(w in str(e.value) for w in (flag, name, name.removesuffix("_range"))), (name, str(e.value))
+            tried += 1
+    assert tried >= 9

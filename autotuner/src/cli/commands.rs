@@ -218,14 +218,25 @@ fn interval(name: &str, (lo, hi): (f64, f64)) -> Result<Interval, Failure> {
     }
 }
 
+/// The gains of the flags, or None for the profile's Table 2 gains (which come with their own
+/// Ki: a --ki without --kp and --kd is refused, not ignored).
 fn gains_of(g: &GainArgs) -> Result<Option<Gains>, Failure> {
     match (g.kp, g.kd) {
         (Some(kp), Some(kd)) => {
-            let gains = Gains { kp, ki: g.ki, kd };
+            let gains = Gains {
+                kp,
+                ki: g.ki.unwrap_or(crate::cli::DEFAULT_KI),
+                kd,
+            };
             gains.validate().map_err(|e| fail(e.into()))?;
             Ok(Some(gains))
         }
-        (None, None) => Ok(None),
+        (None, None) => match g.ki {
+            Some(ki) => Err(Failure::Usage(format!(
+                "--ki {ki} needs --kp and --kd (without them the profile's Table 2 gains fly, with their own Ki)"
+            ))),
+            None => Ok(None),
+        },
         _ => Err(Failure::Usage("give both --kp and --kd, or neither".into())),
     }
 }
@@ -413,7 +424,8 @@ pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
     opts.validate().map_err(fail)?;
     plot::check_heatmap_grid("--heatmap-grid", a.heatmap_grid).map_err(fail)?;
     let progress = !a.quiet;
-    let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
+    // The set's flags are checked with or without --robust: a bad value is never ignored.
+    let robust = Some(scenario_set(&a.set)?).filter(|_| a.robust);
     let backend = backend(&a.backend, a.quiet, host)?;
     let stop = host.stop();
     // The SSP packages of --out need FMI 2.0 archives: refuse before tuning, not after.
@@ -676,7 +688,7 @@ pub fn schedule(a: ScheduleArgs, host: &dyn Host) -> Result<(), Failure> {
         ..TuneOptions::default()
     };
     opts.validate().map_err(fail)?;
-    let robust = a.robust.then(|| scenario_set(&a.set)).transpose()?;
+    let robust = Some(scenario_set(&a.set)?).filter(|_| a.robust);
     let backend = backend(&a.backend, a.quiet, host)?;
     let make = |s: Scenario| -> crate::error::Result<Evaluator> {
         match &robust {
@@ -961,6 +973,8 @@ pub fn pareto(a: ParetoArgs, host: &dyn Host) -> Result<(), Failure> {
 /// `evaluate`.
 pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
     let given = gains_of(&a.gains)?;
+    // Checked with or without --validate: a bad value of the set's flags is never ignored.
+    let (set, _) = scenario_set(&a.set)?;
     let backend = backend(&a.backend, false, host)?;
     let mut out = Vec::new();
     for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
@@ -975,7 +989,6 @@ pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
         let s = scenario(kind, &a.scenario)?;
         let ev = Evaluator::new(s.clone(), backend.clone()).map_err(fail)?;
         let validation = if a.validate {
-            let (set, _) = scenario_set(&a.set)?;
             let runs = set.validation_runs(&s).map_err(fail)?;
             let reserves: &[f64] = if a.reserve_sweep {
                 &robust::RESERVES

@@ -357,10 +357,13 @@ pub struct GainArgs {
     /// Derivative gain Kd [N s/m].
     #[arg(long)]
     pub kd: Option<f64>,
-    /// Integral gain Ki [N/(m s)].
-    #[arg(long, default_value_t = 0.01)]
-    pub ki: f64,
+    /// Integral gain Ki [N/(m s)] (with --kp and --kd; default 0.01).
+    #[arg(long)]
+    pub ki: Option<f64>,
 }
+
+/// Ki when --kp and --kd are given without --ki [N/(m s)].
+pub const DEFAULT_KI: f64 = 0.01;
 
 /// Arguments of `tune`.
 #[derive(Debug, clap::Args)]

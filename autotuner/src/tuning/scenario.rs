@@ -592,24 +592,23 @@ impl Scenario {
         }
         check_range("chatter_weight", self.chatter_weight, 0.0, 1e12, "")?;
         self.land_detector.validate()?;
-        if self.is_landing() {
-            check_range(
-                "flare",
-                self.flare,
-                landing::profiles::MIN_HEIGHT,
-                self.h_start - landing::profiles::MIN_HEIGHT,
-                "m",
-            )?;
-            if !(self.land_speed.is_finite() && self.land_speed > 0.0 && self.land_speed <= MAX_LAND_SPEED) {
-                return Err(Error::invalid(
-                    "land_speed",
-                    self.land_speed,
-                    format!(
-                        "must be in (0, {MAX_LAND_SPEED}] m/s (the plant's ground contact stops the vehicle dead: \
-                         a model of a landing only at speeds a landing gear takes)"
-                    ),
-                ));
-            }
+        // The flare and the landing speed are unused by a hover, but a bad value is refused there
+        // too, not ignored.
+        let flare_max = if self.is_landing() {
+            self.h_start - landing::profiles::MIN_HEIGHT
+        } else {
+            landing::profiles::MAX_ALTITUDE
+        };
+        check_range("flare", self.flare, landing::profiles::MIN_HEIGHT, flare_max, "m")?;
+        if !(self.land_speed.is_finite() && self.land_speed > 0.0 && self.land_speed <= MAX_LAND_SPEED) {
+            return Err(Error::invalid(
+                "land_speed",
+                self.land_speed,
+                format!(
+                    "must be in (0, {MAX_LAND_SPEED}] m/s (the plant's ground contact stops the vehicle dead: \
+                     a model of a landing only at speeds a landing gear takes)"
+                ),
+            ));
         }
         let r = self.reserve();
         if !(r.is_finite() && r > 0.0 && r <= 1.0) {
@@ -848,13 +847,19 @@ mod tests {
         .expect_err("a negative threshold")
         .to_string();
         assert!(e.contains("vz_max"), "{e}");
-        // The hover scenario never flies the final descent, so its settings are not checked.
-        Scenario {
+        // The hover scenario never flies the final descent, but a bad value of its settings is
+        // refused there too rather than ignored; the defaults pass.
+        let e = Scenario {
             land_speed: 5.0,
             ..Scenario::paper(ProfileKind::MinimumEnergy)
         }
         .validate()
-        .expect("h_end = 0.5 does not land");
+        .expect_err("a landing speed out of range, unused or not")
+        .to_string();
+        assert!(e.contains("land_speed"), "{e}");
+        Scenario::paper(ProfileKind::MinimumEnergy)
+            .validate()
+            .expect("the hover's defaults");
     }
 
     #[test]

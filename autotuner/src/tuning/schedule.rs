@@ -104,11 +104,14 @@ impl Schedule {
 
 /// The start altitudes `lo, lo + step, ..., hi` \[m\] (hi included when on the grid).
 pub fn altitudes(lo: f64, hi: f64, step: f64) -> Result<Vec<f64>> {
-    if !(lo.is_finite() && hi.is_finite() && step.is_finite() && step > 0.0 && lo < hi) {
+    if !(step.is_finite() && step > 0.0) {
+        return Err(Error::invalid("alt_step", step, "must be finite and > 0 m"));
+    }
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
         return Err(Error::invalid(
             "altitudes",
             format!("{lo}..{hi} step {step}"),
-            "need finite lo < hi and step > 0",
+            "need finite lo < hi",
         ));
     }
     let n = ((hi - lo) / step + 1e-9).floor() as usize + 1;
