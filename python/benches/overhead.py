@@ -10,12 +10,13 @@ Prints the median wall time of each and their ratio (docs/python.md, "What it co
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import time
 
 import landing_autotuner as lt
-from landing_autotuner import _core, results
+from landing_autotuner import results
 
 JOB = {"profile": ["minimum_time", "minimum_energy", "velocity_penalized"]}
 
@@ -37,8 +38,7 @@ def main() -> None:
         start = time.perf_counter()
         want = subprocess.run(argv, capture_output=True, text=True, check=True).stdout
         cli_s.append(time.perf_counter() - start)
-        assert {p.profile: p.gains for p in got.profiles} == {
-            p["profile"]: lt.Gains.of(p["gains"]) for p in __import__("json").loads(want)["profiles"]}
+        assert got.gains == {p["profile"]: lt.Gains.of(p["gains"]) for p in json.loads(want)["profiles"]}
     py, cli = statistics.median(python_s), statistics.median(cli_s)
     print(f"tune {' '.join('--profile ' + p for p in JOB['profile'])}: Python {py:.3f} s, CLI {cli:.3f} s "
           f"(medians of {args.rounds} alternating rounds), Python / CLI = {py / cli:.3f}")
@@ -50,7 +50,6 @@ def main() -> None:
     for _ in range(calls):
         trace = lt.simulate(profile="minimum_energy")
     per_call = (time.perf_counter() - start) / calls
-    pairs = _core.csv_columns(trace.columns and "a\n1\n")  # warm the import path
     pairs = [(k, v.tobytes()) for k, v in trace.columns.items()]
     start = time.perf_counter()
     for _ in range(1000):
