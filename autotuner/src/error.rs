@@ -14,6 +14,15 @@ pub enum Error {
         /// The allowed range in words, with units.
         allowed: String,
     },
+    /// An input file the user gave that cannot be read as what it should be (a line of a
+    /// parameter file, a file for another firmware).
+    #[error("{what}: {problem}")]
+    Input {
+        /// The file, and the line where there is one.
+        what: String,
+        /// What is wrong, and what is expected.
+        problem: String,
+    },
     /// The `landing` crate refused a vehicle, descent or profile.
     #[error(transparent)]
     Landing(#[from] landing::Error),

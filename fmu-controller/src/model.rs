@@ -1,5 +1,7 @@
-//! AltitudeController: the discrete altitude PID of eq 60 ([`landing::control::Pid`]) behind
-//! the FMI layer, a **sampled controller with one period of computation delay**.
+//! AltitudeController: the discrete altitude PID of eq 60 ([`landing::control::Pid`]) or, with
+//! `structure = px4`, PX4's altitude cascade ([`landing::control::px4`], its parameters named
+//! as PX4 names them: `MPC_Z_P`, ...), behind the FMI layer, a **sampled controller with one
+//! period of computation delay**.
 //!
 //! One doStep `[t, t + h]` is one controller period (`h` must equal `sample_time`). It reads
 //! the inputs held over the step (the reference and the measurement at `t`), runs the PID once,
@@ -19,7 +21,8 @@ use fmi_slave::{
     Causality as C, DefaultExperiment, EnumItem, EnumerationType, Model, ModelInfo, StateError, StateReader,
     StateWriter, Value, VarType, Variability as V, Variable,
 };
-use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Pid, Reference};
+use landing::control::px4::{self, CascadeState, Derivative, Px4Altitude, Px4Params};
+use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Law, LawKind, Pid, Reference};
 use landing::land_detector::{DetectorState, LandDetector, LandDetectorConfig, Stage};
 use landing::Vehicle;
 
@@ -51,6 +54,23 @@ pub static FEEDFORWARD: EnumerationType = EnumerationType {
         EnumItem {
             name: "reference",
             description: "The reference's thrust_ff = m (az_ref + g)",
+        },
+    ],
+};
+
+/// The `structure` enumeration (values 1, 2).
+pub static STRUCTURE: EnumerationType = EnumerationType {
+    name: "ControlLaw",
+    description: "The control law the controller flies",
+    items: &[
+        EnumItem {
+            name: "pid",
+            description: "The PID of eq 60 (Kp, Ki, Kd, derivative, feedforward, anti_windup)",
+        },
+        EnumItem {
+            name: "px4",
+            description: "PX4 v1.15's altitude cascade (the MPC_* parameters; thrust_max is the thrust of \
+                          normalised command 1)",
         },
     ],
 };
@@ -113,6 +133,17 @@ pub mod vr {
     pub const T_MAYBE: u32 = 38;
     /// A touchdown's impact on the accelerometer [m/s2].
     pub const LAND_IMPACT: u32 = 39;
+    /// The control law (enumeration).
+    pub const STRUCTURE: u32 = 40;
+    /// The first of PX4's parameters, in the order of [`landing::control::px4::PARAMS`].
+    pub const PX4_FIRST: u32 = 41;
+}
+
+/// PX4's parameter number `i` of [`px4::PARAMS`]: its name, unit and description, the range
+/// the cascade can run (the documented range is in the description).
+const fn px4_param(i: usize) -> Variable {
+    let p = &px4::PARAMS[i];
+    Variable::parameter(p.name, vr::PX4_FIRST + i as u32, p.unit, 0.0, 1e4, p.description)
 }
 
 const fn detector(name: &'static str, vr: u32, unit: &'static str, max: f64, description: &'static str) -> Variable {
@@ -123,7 +154,7 @@ const fn gain(name: &'static str, vr: u32, unit: &'static str, description: &'st
     Variable::parameter(name, vr, unit, 0.0, 1e4, description)
 }
 
-const TABLE: [Variable; 31] = [
+const TABLE: [Variable; 42] = [
     Variable::time(0),
     Variable::input("z_ref", vr::Z_REF, "m", "Altitude reference (from LandingReference)"),
     Variable::input(
@@ -136,7 +167,8 @@ const TABLE: [Variable; 31] = [
         "thrust_ff",
         vr::THRUST_FF,
         "N",
-        "Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)",
+        "Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference, and by \
+         structure = px4 as the acceleration feed-forward az_ref)",
     ),
     Variable::input(
         "z",
@@ -184,7 +216,8 @@ const TABLE: [Variable; 31] = [
         "N",
         1e-9,
         1e4,
-        "Upper thrust limit, > m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)",
+        "Upper thrust limit, > m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0); with \
+         structure = px4 the thrust of normalised command 1, which MPC_THR_MIN and MPC_THR_MAX scale",
     ),
     Variable::parameter(
         "sample_time",
@@ -293,6 +326,24 @@ const TABLE: [Variable; 31] = [
         "A touchdown's impact: az_meas above this while armed holds the command below low_thrust until a fall \
          is seen (15 m/s2, above what thrust can do in the air; 0: not used)",
     ),
+    Variable::new(
+        "structure",
+        vr::STRUCTURE,
+        VarType::Enumeration(&STRUCTURE),
+        C::Parameter,
+        V::Fixed,
+    )
+    .description("The control law: pid (eq 60) or px4 (PX4's altitude cascade)"),
+    px4_param(0),
+    px4_param(1),
+    px4_param(2),
+    px4_param(3),
+    px4_param(4),
+    px4_param(5),
+    px4_param(6),
+    px4_param(7),
+    px4_param(8),
+    px4_param(9),
     fmu_vehicle::VARIABLES[0],
     fmu_vehicle::VARIABLES[1],
 ];
@@ -300,6 +351,10 @@ const TABLE: [Variable; 31] = [
 /// The controller's settings: everything but the integrator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Settings {
+    /// The law.
+    law: LawKind,
+    /// PX4's parameters (used with `law = Px4`).
+    px4: Px4Params,
     gains: Gains,
     options: ControllerOptions,
     /// Mass \[kg\] and gravity [m/s2]: the hover thrust m g.
@@ -326,6 +381,17 @@ impl Settings {
         )
         .map_err(|e| e.to_string())
     }
+
+    /// The law with an empty state.
+    fn law(&self) -> Result<Law, String> {
+        Ok(match self.law {
+            LawKind::Pid => Law::Pid(self.pid()?),
+            LawKind::Px4 => Law::Px4(
+                Px4Altitude::new(self.px4, self.sample_time, self.mass, self.g, self.thrust_max)
+                    .map_err(|e| e.to_string())?,
+            ),
+        })
+    }
 }
 
 /// The FMU's model: the settings, the inputs, the PID and the land detector once initialised,
@@ -345,6 +411,8 @@ impl Default for AltitudeController {
     fn default() -> Self {
         let v = Vehicle::rolling_spider();
         let settings = Settings {
+            law: LawKind::Pid,
+            px4: Px4Params::default(),
             gains: Gains::pd(0.8, 0.3),
             options: ControllerOptions::default(),
             mass: v.mass,
@@ -358,7 +426,7 @@ impl Default for AltitudeController {
             input: [2.0, 0.0, hover, 2.0, 0.0],
             az_meas: 0.0,
             controller: Controller {
-                pid: settings.pid().expect("the Simulink defaults make a valid controller"),
+                law: settings.law().expect("the Simulink defaults make a valid controller"),
                 detector: settings.detector(0.0).expect("the default detector is valid"),
             },
             thrust_cmd: hover,
@@ -431,6 +499,15 @@ impl Model for AltitudeController {
             vr::ANTI_WINDUP => return Value::Boolean(s.options.anti_windup),
             vr::THRUST_MAX => s.thrust_max,
             vr::SAMPLE_TIME => s.sample_time,
+            vr::STRUCTURE => {
+                return enum_value(match s.law {
+                    LawKind::Pid => 1,
+                    LawKind::Px4 => 2,
+                })
+            }
+            n if (vr::PX4_FIRST..vr::PX4_FIRST + px4::PARAMS.len() as u32).contains(&n) => {
+                (px4::PARAMS[(n - vr::PX4_FIRST) as usize].get)(&s.px4)
+            }
             fmu_vehicle::vr::M => s.mass,
             fmu_vehicle::vr::G => s.g,
             _ => f64::NAN,
@@ -475,6 +552,10 @@ impl Model for AltitudeController {
             (vr::ANTI_WINDUP, Value::Boolean(b)) => s.options.anti_windup = b,
             (vr::THRUST_MAX, Value::Float64(x)) => s.thrust_max = x,
             (vr::SAMPLE_TIME, Value::Float64(x)) => s.sample_time = x,
+            (vr::STRUCTURE, Value::Enumeration(n)) => s.law = if n == 2 { LawKind::Px4 } else { LawKind::Pid },
+            (n, Value::Float64(x)) if (vr::PX4_FIRST..vr::PX4_FIRST + px4::PARAMS.len() as u32).contains(&n) => {
+                (px4::PARAMS[(n - vr::PX4_FIRST) as usize].set)(&mut s.px4, x)
+            }
             (fmu_vehicle::vr::M, Value::Float64(x)) => s.mass = x,
             (fmu_vehicle::vr::G, Value::Float64(x)) => s.g = x,
             _ => {}
@@ -486,7 +567,7 @@ impl Model for AltitudeController {
             return Err(format!("az_meas = {} must be finite", self.az_meas));
         }
         self.controller = Controller {
-            pid: self.settings.pid()?,
+            law: self.settings.law()?,
             detector: self.settings.detector(self.az_meas)?,
         };
         self.thrust_cmd = self.settings.mass * self.settings.g;
@@ -535,7 +616,21 @@ impl Model for AltitudeController {
         for x in self.input {
             w.f64(x);
         }
-        w.f64(self.controller.pid.integral());
+        w.bool(s.law == LawKind::Px4);
+        for p in &px4::PARAMS {
+            w.f64((p.get)(&s.px4));
+        }
+        match &self.controller.law {
+            Law::Pid(pid) => w.f64(pid.integral()),
+            Law::Px4(c) => {
+                let state = c.state();
+                w.f64(state.integral);
+                let (v, dv) = state.derivative.last.unwrap_or((0.0, 0.0));
+                w.bool(state.derivative.last.is_some());
+                w.f64(v);
+                w.f64(dv);
+            }
+        }
         w.f64(self.thrust_cmd);
         let d = &s.detector;
         w.bool(d.enabled);
@@ -589,6 +684,8 @@ impl Model for AltitudeController {
         };
         let [mass, g, thrust_max, sample_time] = [(); 4].map(|()| r.f64());
         let mut settings = Settings {
+            law: LawKind::Pid,
+            px4: Px4Params::default(),
             gains,
             options,
             mass: mass?,
@@ -599,8 +696,26 @@ impl Model for AltitudeController {
         };
         let [z_ref, vz_ref, thrust_ff, z, vz] = [(); 5].map(|()| r.f64());
         let input = [z_ref?, vz_ref?, thrust_ff?, z?, vz?];
-        let mut pid = settings.pid().map_err(StateError)?;
-        pid.restore(r.f64()?).map_err(|e| StateError(e.to_string()))?;
+        settings.law = if r.bool()? { LawKind::Px4 } else { LawKind::Pid };
+        for p in &px4::PARAMS {
+            (p.set)(&mut settings.px4, r.f64()?);
+        }
+        let mut law = settings.law().map_err(StateError)?;
+        let restored = match &mut law {
+            Law::Pid(pid) => pid.restore(r.f64()?),
+            Law::Px4(c) => {
+                let integral = r.f64()?;
+                let started = r.bool()?;
+                let (v, dv) = (r.f64()?, r.f64()?);
+                c.restore(CascadeState {
+                    integral,
+                    derivative: Derivative {
+                        last: started.then_some((v, dv)),
+                    },
+                })
+            }
+        };
+        restored.map_err(|e| StateError(e.to_string()))?;
         let thrust_cmd = r.f64()?;
         let enabled = r.bool()?;
         let [arm_height, vz_max, az_max, az_tau, low_thrust, t_contact, t_ramp, t_maybe, impact] =
@@ -651,7 +766,7 @@ impl Model for AltitudeController {
             settings,
             input,
             az_meas,
-            controller: Controller { pid, detector },
+            controller: Controller { law, detector },
             thrust_cmd,
         })
     }

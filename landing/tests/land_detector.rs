@@ -4,7 +4,7 @@
 //! (noise, a hover just above the floor, a slow final descent, a controller that asks for too
 //! little thrust in the air). The plant's own touchdown record is the independent witness.
 
-use landing::control::{Controller, ControllerOptions, Feedforward, Gains, Pid, Reference};
+use landing::control::{Controller, ControllerOptions, Feedforward, Gains, Law, Pid, Reference};
 use landing::land_detector::{LandDetector, LandDetectorConfig, Stage};
 use landing::profiles::FinalDescent;
 use landing::{Plant, Sample, Sensing, SensorConfig, Vehicle};
@@ -31,7 +31,7 @@ fn controller(v: &Vehicle, detector: LandDetectorConfig) -> Controller {
     };
     let hover = v.hover_thrust();
     Controller {
-        pid: Pid::new(Gains::pd(6.467, 0.376), options, DT, hover, 0.92 * v.thrust_max()).unwrap(),
+        law: Law::Pid(Pid::new(Gains::pd(6.467, 0.376), options, DT, hover, 0.92 * v.thrust_max()).unwrap()),
         detector: LandDetector::new(detector, hover, DT, 0.0).unwrap(),
     }
 }

@@ -1,8 +1,13 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{614f5f76-50d2-c0a9-b768-4310ef03f677}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="AltitudeController" guid="{ea4f40e6-8274-3d7b-cb69-d21282f6e1b0}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
+    <Unit name="(m/s2)/(m/s)"/>
+    <Unit name="(m/s2)/(m/s2)"/>
+    <Unit name="(m/s2)/m"/>
     <Unit name="1"/>
+    <Unit name="1/s"/>
+    <Unit name="Hz"/>
     <Unit name="N"/>
     <Unit name="N.s/m"/>
     <Unit name="N/(m.s)"/>
@@ -11,6 +16,7 @@
     <Unit name="m"/>
     <Unit name="m/s"/>
     <Unit name="m/s2"/>
+    <Unit name="norm"/>
     <Unit name="s"/>
   </UnitDefinitions>
   <LogCategories>
@@ -36,7 +42,7 @@
       <Real unit="m/s" start="0.0"/>
     </ScalarVariable>
     <!-- index="4" -->
-    <ScalarVariable name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)" causality="input" variability="continuous">
+    <ScalarVariable name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference, and by structure = px4 as the acceleration feed-forward az_ref)" causality="input" variability="continuous">
       <Real unit="N" start="0.6670800000000001"/>
     </ScalarVariable>
     <!-- index="5" -->
@@ -76,7 +82,7 @@
       <Boolean start="true"/>
     </ScalarVariable>
     <!-- index="14" -->
-    <ScalarVariable name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)" causality="parameter" variability="fixed">
+    <ScalarVariable name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0); with structure = px4 the thrust of normalised command 1, which MPC_THR_MIN and MPC_THR_MAX scale" causality="parameter" variability="fixed">
       <Real unit="N" min="1e-9" max="10000.0" start="1.3065735071096325"/>
     </ScalarVariable>
     <!-- index="15" -->
@@ -140,10 +146,54 @@
       <Real unit="m/s2" min="0.0" max="1000.0" start="15.0"/>
     </ScalarVariable>
     <!-- index="30" -->
+    <ScalarVariable name="structure" valueReference="40" description="The control law: pid (eq 60) or px4 (PX4&apos;s altitude cascade) (1 = pid, 2 = px4)" causality="parameter" variability="fixed">
+      <Integer min="1" max="2" start="1"/>
+    </ScalarVariable>
+    <!-- index="31" -->
+    <ScalarVariable name="MPC_Z_P" valueReference="41" description="Proportional gain for vertical position error (PX4 default 1, documented range [0, 1.5])" causality="parameter" variability="fixed">
+      <Real unit="1/s" min="0.0" max="10000.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index="32" -->
+    <ScalarVariable name="MPC_Z_VEL_P_ACC" valueReference="42" description="Proportional gain for vertical velocity error, as acceleration (PX4 default 4, documented range [2, 15])" causality="parameter" variability="fixed">
+      <Real unit="(m/s2)/(m/s)" min="0.0" max="10000.0" start="4.0"/>
+    </ScalarVariable>
+    <!-- index="33" -->
+    <ScalarVariable name="MPC_Z_VEL_I_ACC" valueReference="43" description="Integral gain for vertical velocity error, as acceleration (PX4 default 2, documented range [0.2, 3])" causality="parameter" variability="fixed">
+      <Real unit="(m/s2)/m" min="0.0" max="10000.0" start="2.0"/>
+    </ScalarVariable>
+    <!-- index="34" -->
+    <ScalarVariable name="MPC_Z_VEL_D_ACC" valueReference="44" description="Differential gain for vertical velocity error, on the velocity&apos;s derivative (PX4 default 0, documented range [0, 2])" causality="parameter" variability="fixed">
+      <Real unit="(m/s2)/(m/s2)" min="0.0" max="10000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index="35" -->
+    <ScalarVariable name="MPC_Z_VEL_MAX_UP" valueReference="45" description="Maximum ascent velocity: the velocity setpoint&apos;s upper clamp (PX4 default 3, documented range [0.5, 8])" causality="parameter" variability="fixed">
+      <Real unit="m/s" min="0.0" max="10000.0" start="3.0"/>
+    </ScalarVariable>
+    <!-- index="36" -->
+    <ScalarVariable name="MPC_Z_VEL_MAX_DN" valueReference="46" description="Maximum descent velocity: the velocity setpoint&apos;s lower clamp (PX4 default 1.5, documented range [0.5, 4])" causality="parameter" variability="fixed">
+      <Real unit="m/s" min="0.0" max="10000.0" start="1.5"/>
+    </ScalarVariable>
+    <!-- index="37" -->
+    <ScalarVariable name="MPC_THR_MIN" valueReference="47" description="Minimum collective thrust in flight (PX4 default 0.12, documented range [0.05, 1])" causality="parameter" variability="fixed">
+      <Real unit="norm" min="0.0" max="10000.0" start="0.12"/>
+    </ScalarVariable>
+    <!-- index="38" -->
+    <ScalarVariable name="MPC_THR_MAX" valueReference="48" description="Maximum collective thrust (PX4 default 1, documented range [0, 1])" causality="parameter" variability="fixed">
+      <Real unit="norm" min="0.0" max="10000.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index="39" -->
+    <ScalarVariable name="MPC_THR_HOVER" valueReference="49" description="Hover thrust: the acceleration-to-thrust scaling (with MPC_USE_HTE = 0) (PX4 default 0.5, documented range [0.1, 0.8])" causality="parameter" variability="fixed">
+      <Real unit="norm" min="0.0" max="10000.0" start="0.5"/>
+    </ScalarVariable>
+    <!-- index="40" -->
+    <ScalarVariable name="MPC_VELD_LP" valueReference="50" description="Cut-off of the low-pass on the velocity derivative (used by MPC_Z_VEL_D_ACC) (PX4 default 5, documented range [0, 10])" causality="parameter" variability="fixed">
+      <Real unit="Hz" min="0.0" max="10000.0" start="5.0"/>
+    </ScalarVariable>
+    <!-- index="41" -->
     <ScalarVariable name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed">
       <Real unit="kg" min="1e-6" max="10000.0" start="0.068"/>
     </ScalarVariable>
-    <!-- index="31" -->
+    <!-- index="42" -->
     <ScalarVariable name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed">
       <Real unit="m/s2" min="0.01" max="100.0" start="9.81"/>
     </ScalarVariable>

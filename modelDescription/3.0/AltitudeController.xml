@@ -1,8 +1,13 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{f50228b4-b859-2cfd-f872-72ed29819852}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="AltitudeController" instantiationToken="{5592c5fe-ff43-9c9e-1c73-9213a3dd27ac}" description="Altitude PID of eq 60 for a Parrot Rolling Spider (Simulink defaults P_z = 0.8, D_z = 0.3): reference and measurement in, thrust command out one controller period later" generationTool="fmu-controller 0.1.0 (fmi-slave)" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="AltitudeController" needsExecutionTool="false" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" providesPerElementDependencies="false" canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false" canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
+    <Unit name="(m/s2)/(m/s)"/>
+    <Unit name="(m/s2)/(m/s2)"/>
+    <Unit name="(m/s2)/m"/>
     <Unit name="1"/>
+    <Unit name="1/s"/>
+    <Unit name="Hz"/>
     <Unit name="N"/>
     <Unit name="N.s/m"/>
     <Unit name="N/(m.s)"/>
@@ -11,10 +16,16 @@
     <Unit name="m"/>
     <Unit name="m/s"/>
     <Unit name="m/s2"/>
+    <Unit name="norm"/>
     <Unit name="s"/>
   </UnitDefinitions>
   <TypeDefinitions>
+    <Float64Type name="Unit__m_per_s2__per__m_per_s_" unit="(m/s2)/(m/s)"/>
+    <Float64Type name="Unit__m_per_s2__per__m_per_s2_" unit="(m/s2)/(m/s2)"/>
+    <Float64Type name="Unit__m_per_s2__per_m" unit="(m/s2)/m"/>
     <Float64Type name="Dimensionless" unit="1"/>
+    <Float64Type name="Unit_1_per_s" unit="1/s"/>
+    <Float64Type name="Frequency" unit="Hz"/>
     <Float64Type name="Force" unit="N"/>
     <Float64Type name="Unit_N_s_per_m" unit="N.s/m"/>
     <Float64Type name="Unit_N_per__m_s_" unit="N/(m.s)"/>
@@ -23,6 +34,7 @@
     <Float64Type name="Length" unit="m"/>
     <Float64Type name="Velocity" unit="m/s"/>
     <Float64Type name="Acceleration" unit="m/s2"/>
+    <Float64Type name="Unit_norm" unit="norm"/>
     <Float64Type name="Time" unit="s"/>
     <EnumerationType name="DerivativeOn" description="What the derivative term differentiates">
       <Item name="error" value="1" description="The error: de = vz_ref - vz (eq 60)"/>
@@ -31,6 +43,10 @@
     <EnumerationType name="FeedforwardThrust" description="The thrust added to the PID&apos;s output">
       <Item name="hover" value="1" description="Hover thrust m g (the Simulink model)"/>
       <Item name="reference" value="2" description="The reference&apos;s thrust_ff = m (az_ref + g)"/>
+    </EnumerationType>
+    <EnumerationType name="ControlLaw" description="The control law the controller flies">
+      <Item name="pid" value="1" description="The PID of eq 60 (Kp, Ki, Kd, derivative, feedforward, anti_windup)"/>
+      <Item name="px4" value="2" description="PX4 v1.15&apos;s altitude cascade (the MPC_* parameters; thrust_max is the thrust of normalised command 1)"/>
     </EnumerationType>
   </TypeDefinitions>
   <LogCategories>
@@ -46,7 +62,7 @@
     <Float64 name="time" valueReference="0" description="Simulation time" causality="independent" variability="continuous" declaredType="Time"/>
     <Float64 name="z_ref" valueReference="1" description="Altitude reference (from LandingReference)" causality="input" variability="continuous" declaredType="Length" start="2.0"/>
     <Float64 name="vz_ref" valueReference="2" description="Vertical velocity reference (from LandingReference)" causality="input" variability="continuous" declaredType="Velocity" start="0.0"/>
-    <Float64 name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference)" causality="input" variability="continuous" declaredType="Force" start="0.6670800000000001"/>
+    <Float64 name="thrust_ff" valueReference="3" description="Feedforward thrust m (az_ref + g) (from LandingReference; used with feedforward = reference, and by structure = px4 as the acceleration feed-forward az_ref)" causality="input" variability="continuous" declaredType="Force" start="0.6670800000000001"/>
     <Float64 name="z" valueReference="4" description="Measured altitude (z_est from AltitudeSensing, or z from QuadrotorPlant)" causality="input" variability="continuous" declaredType="Length" start="2.0"/>
     <Float64 name="vz" valueReference="5" description="Measured vertical velocity (vz_est from AltitudeSensing, or vz from QuadrotorPlant)" causality="input" variability="continuous" declaredType="Velocity" start="0.0"/>
     <Float64 name="thrust_cmd" valueReference="6" description="Total thrust command in [0, thrust_max], computed from the inputs held over the last step (m g until the first step ends)" causality="output" variability="discrete" declaredType="Force"/>
@@ -56,7 +72,7 @@
     <Enumeration name="derivative" valueReference="23" description="What the derivative term differentiates" causality="parameter" variability="fixed" declaredType="DerivativeOn" start="1"/>
     <Enumeration name="feedforward" valueReference="24" description="The feedforward thrust" causality="parameter" variability="fixed" declaredType="FeedforwardThrust" start="1"/>
     <Boolean name="anti_windup" valueReference="25" description="Conditional integration: no integration while saturated further into the limit" causality="parameter" variability="fixed" start="true"/>
-    <Float64 name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0)" causality="parameter" variability="fixed" declaredType="Force" min="1e-9" max="10000.0" start="1.3065735071096325"/>
+    <Float64 name="thrust_max" valueReference="26" description="Upper thrust limit, &gt; m g (Rolling Spider: T_max = n K_a omega_max^2; the lower limit is 0); with structure = px4 the thrust of normalised command 1, which MPC_THR_MIN and MPC_THR_MAX scale" causality="parameter" variability="fixed" declaredType="Force" min="1e-9" max="10000.0" start="1.3065735071096325"/>
     <Float64 name="sample_time" valueReference="27" description="Controller period; every step must be this long (Parrot: 0.005 s)" causality="parameter" variability="fixed" declaredType="Time" min="1e-6" max="1.0" start="0.005"/>
     <Float64 name="az_meas" valueReference="7" description="Measured vertical acceleration (az_imu from AltitudeSensing, or az from QuadrotorPlant); read by the land detector only" causality="input" variability="continuous" declaredType="Acceleration" start="0.0"/>
     <Boolean name="landed" valueReference="8" description="The land detector declared the landing: thrust_cmd is 0 from then on (motor cut)" causality="output" variability="discrete"/>
@@ -72,6 +88,17 @@
     <Float64 name="t_ramp" valueReference="37" description="How long the command ramps to 0 after ground contact (0.06 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.06"/>
     <Float64 name="t_maybe" valueReference="38" description="How long the vehicle must stay still at zero command before the landing is declared (0.05 s)" causality="parameter" variability="fixed" declaredType="Time" min="0.0" max="60.0" start="0.05"/>
     <Float64 name="land_impact" valueReference="39" description="A touchdown&apos;s impact: az_meas above this while armed holds the command below low_thrust until a fall is seen (15 m/s2, above what thrust can do in the air; 0: not used)" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.0" max="1000.0" start="15.0"/>
+    <Enumeration name="structure" valueReference="40" description="The control law: pid (eq 60) or px4 (PX4&apos;s altitude cascade)" causality="parameter" variability="fixed" declaredType="ControlLaw" start="1"/>
+    <Float64 name="MPC_Z_P" valueReference="41" description="Proportional gain for vertical position error (PX4 default 1, documented range [0, 1.5])" causality="parameter" variability="fixed" declaredType="Unit_1_per_s" min="0.0" max="10000.0" start="1.0"/>
+    <Float64 name="MPC_Z_VEL_P_ACC" valueReference="42" description="Proportional gain for vertical velocity error, as acceleration (PX4 default 4, documented range [2, 15])" causality="parameter" variability="fixed" declaredType="Unit__m_per_s2__per__m_per_s_" min="0.0" max="10000.0" start="4.0"/>
+    <Float64 name="MPC_Z_VEL_I_ACC" valueReference="43" description="Integral gain for vertical velocity error, as acceleration (PX4 default 2, documented range [0.2, 3])" causality="parameter" variability="fixed" declaredType="Unit__m_per_s2__per_m" min="0.0" max="10000.0" start="2.0"/>
+    <Float64 name="MPC_Z_VEL_D_ACC" valueReference="44" description="Differential gain for vertical velocity error, on the velocity&apos;s derivative (PX4 default 0, documented range [0, 2])" causality="parameter" variability="fixed" declaredType="Unit__m_per_s2__per__m_per_s2_" min="0.0" max="10000.0" start="0.0"/>
+    <Float64 name="MPC_Z_VEL_MAX_UP" valueReference="45" description="Maximum ascent velocity: the velocity setpoint&apos;s upper clamp (PX4 default 3, documented range [0.5, 8])" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="10000.0" start="3.0"/>
+    <Float64 name="MPC_Z_VEL_MAX_DN" valueReference="46" description="Maximum descent velocity: the velocity setpoint&apos;s lower clamp (PX4 default 1.5, documented range [0.5, 4])" causality="parameter" variability="fixed" declaredType="Velocity" min="0.0" max="10000.0" start="1.5"/>
+    <Float64 name="MPC_THR_MIN" valueReference="47" description="Minimum collective thrust in flight (PX4 default 0.12, documented range [0.05, 1])" causality="parameter" variability="fixed" declaredType="Unit_norm" min="0.0" max="10000.0" start="0.12"/>
+    <Float64 name="MPC_THR_MAX" valueReference="48" description="Maximum collective thrust (PX4 default 1, documented range [0, 1])" causality="parameter" variability="fixed" declaredType="Unit_norm" min="0.0" max="10000.0" start="1.0"/>
+    <Float64 name="MPC_THR_HOVER" valueReference="49" description="Hover thrust: the acceleration-to-thrust scaling (with MPC_USE_HTE = 0) (PX4 default 0.5, documented range [0.1, 0.8])" causality="parameter" variability="fixed" declaredType="Unit_norm" min="0.0" max="10000.0" start="0.5"/>
+    <Float64 name="MPC_VELD_LP" valueReference="50" description="Cut-off of the low-pass on the velocity derivative (used by MPC_Z_VEL_D_ACC) (PX4 default 5, documented range [0, 10])" causality="parameter" variability="fixed" declaredType="Frequency" min="0.0" max="10000.0" start="5.0"/>
     <Float64 name="m" valueReference="100" description="Mass (Section 5)" causality="parameter" variability="fixed" declaredType="Mass" min="1e-6" max="10000.0" start="0.068"/>
     <Float64 name="g" valueReference="101" description="Gravitational acceleration" causality="parameter" variability="fixed" declaredType="Acceleration" min="0.01" max="100.0" start="9.81"/>
   </ModelVariables>

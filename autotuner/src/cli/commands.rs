@@ -2,9 +2,9 @@
 //! output. Bad argument values are usage failures (exit 2), failures of the work exit 1.
 
 use crate::cli::{
-    BackendArg, BackendArgs, BenchArgs, CasesArg, DerivativeArg, EvaluateArgs, FeedforwardArg, FmiVersionArg, GainArgs,
-    GainSpaceArg, GuidanceArg, InitialInputsArg, MethodsArgs, ParetoArgs, SamplingArg, ScenarioArgs, ScenarioSetArgs,
-    ScheduleArgs, SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
+    BackendArg, BackendArgs, BenchArgs, CasesArg, DerivativeArg, EvaluateArgs, FeedforwardArg, FirmwareArg,
+    FirmwareRangesArg, FmiVersionArg, GainArgs, GainSpaceArg, GuidanceArg, InitialInputsArg, MethodsArgs, ParetoArgs,
+    SamplingArg, ScenarioArgs, ScenarioSetArgs, ScheduleArgs, SensingArg, SimulateArgs, SspArgs, TuneArgs, WorstArg,
 };
 use crate::cli::{Failure, Host};
 use crate::error::Error;
@@ -18,7 +18,7 @@ use crate::scenario_set::{Ranges, Sampling, ScenarioSet};
 use crate::sim::{Metrics, NativeBackend, Trace};
 use crate::tune::{self, Bounds, Interval, Tick, TuneOptions};
 use crate::{bench, plot, ssp};
-use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains};
+use landing::control::{ControllerOptions, DerivativeOn, Feedforward, Gains, LawKind};
 use landing::{ProfileKind, SensorConfig, Vehicle};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -27,7 +27,9 @@ use std::path::PathBuf;
 fn fail(e: Error) -> Failure {
     match e {
         // Variable: a run the plant FMU cannot be set up for (`FmuSet::check_scenario`).
-        Error::Invalid { .. } | Error::Landing(_) | Error::Variable { .. } => Failure::Usage(e.to_string()),
+        Error::Invalid { .. } | Error::Input { .. } | Error::Landing(_) | Error::Variable { .. } => {
+            Failure::Usage(e.to_string())
+        }
         Error::Fmu { .. } => Failure::Fmu(e.to_string()),
         other => Failure::Run(other.to_string()),
     }
@@ -118,6 +120,16 @@ pub fn scenario(kind: ProfileKind, a: &ScenarioArgs) -> Result<Scenario, Failure
         },
         ..s.controller
     };
+    if a.firmware == Some(FirmwareArg::Px4) {
+        if a.feedforward.is_some() {
+            return Err(Failure::Usage(
+                "--feedforward applies to eq 60's PID; PX4's cascade (--firmware px4) takes the reference's \
+                 acceleration as its feed-forward"
+                    .into(),
+            ));
+        }
+        s = s.with_px4();
+    }
     s.validate().map_err(fail)?;
     Ok(s)
 }
@@ -365,10 +377,21 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
     let b = &opts.bounds;
     let mut gains = match &opts.px4 {
         None => vec![("Kp", "kp-bounds", g.kp, b.kp), ("Kd", "kd-bounds", g.kd, b.kd)],
-        Some(p) => vec![
-            ("MPC_Z_P", "gain-space px4", g.kp / g.kd, p.z_p),
-            ("MPC_Z_VEL_P_ACC", "gain-space px4", g.kd / p.mass, p.vel_p_acc),
-        ],
+        Some(p) => {
+            let flag = if p.vel_i_acc.is_some() {
+                "firmware px4"
+            } else {
+                "gain-space px4"
+            };
+            let mut v = vec![
+                ("MPC_Z_P", flag, g.kp / g.kd, p.z_p),
+                ("MPC_Z_VEL_P_ACC", flag, g.kd / p.mass, p.vel_p_acc),
+            ];
+            if let Some(i) = p.vel_i_acc {
+                v.push(("MPC_Z_VEL_I_ACC", "firmware px4", g.ki / p.mass, i));
+            }
+            v
+        }
     };
     if opts.tune_ki {
         gains.push(("Ki", "ki-bounds", g.ki, b.ki));
@@ -410,7 +433,14 @@ pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
             kd: interval("kd-bounds", a.kd_bounds)?,
             ki: interval("ki-bounds", a.ki_bounds)?,
         },
-        px4: (a.gain_space == GainSpaceArg::Px4).then(|| tune::Px4Space::documented(base.vehicle.mass)),
+        px4: match (base.law, a.gain_space) {
+            (LawKind::Px4, _) => Some(match a.firmware_ranges {
+                FirmwareRangesArg::Documented => tune::Px4Space::firmware(base.vehicle.mass),
+                FirmwareRangesArg::Wide => tune::Px4Space::firmware(base.vehicle.mass).widened(5.0),
+            }),
+            (LawKind::Pid, GainSpaceArg::Px4) => Some(tune::Px4Space::documented(base.vehicle.mass)),
+            (LawKind::Pid, GainSpaceArg::Pid) => None,
+        },
         tune_ki: a.tune_ki,
         ki: a.ki,
         starts: a.starts,
@@ -973,12 +1003,38 @@ pub fn pareto(a: ParetoArgs, host: &dyn Host) -> Result<(), Failure> {
 /// `evaluate`.
 pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
     let given = gains_of(&a.gains)?;
+    let file = match &a.params {
+        None => None,
+        Some(path) => {
+            if given.is_some() || a.gains.ki.is_some() {
+                return Err(Failure::Usage(
+                    "--params gives the gains: leave out --kp, --kd and --ki".into(),
+                ));
+            }
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Failure::Usage(format!("--params {}: {e}", path.display())))?;
+            let read = export::px4_params::parse(&text, &path.display().to_string(), a.strict_params).map_err(fail)?;
+            for w in &read.warnings {
+                tell!(host, "warning: {w}");
+            }
+            for n in &read.notes {
+                tell!(host, "note: {n}");
+            }
+            Some(read)
+        }
+    };
     // Checked with or without --validate: a bad value of the set's flags is never ignored.
     let (set, _) = scenario_set(&a.set)?;
     let backend = backend(&a.backend, false, host)?;
     let mut out = Vec::new();
     for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
-        let gains = match given.or_else(|| tune::paper_gains(kind)) {
+        let mut s = scenario(kind, &a.scenario)?;
+        if let Some(read) = &file {
+            s.law = LawKind::Px4;
+            s.px4 = read.params;
+        }
+        let from_file = file.as_ref().map(|r| r.params.gains(s.vehicle.mass));
+        let gains = match from_file.or(given).or_else(|| tune::paper_gains(kind)) {
             Some(g) => g,
             None => {
                 return Err(Failure::Usage(format!(
@@ -986,7 +1042,6 @@ pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
                 )))
             }
         };
-        let s = scenario(kind, &a.scenario)?;
         let ev = Evaluator::new(s.clone(), backend.clone()).map_err(fail)?;
         let validation = if a.validate {
             let runs = set.validation_runs(&s).map_err(fail)?;
@@ -1005,7 +1060,15 @@ pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
     if a.json {
         let v: Vec<_> = out
             .iter()
-            .map(|(k, e, v)| serde_json::json!({"profile": k.as_str(), "evaluation": e, "validation": v}))
+            .map(|(k, e, v)| {
+                let mut row = serde_json::json!({"profile": k.as_str(), "evaluation": e, "validation": v});
+                if let Some(r) = &file {
+                    row["params"] = serde_json::json!({
+                        "px4": r.params, "set": r.set, "warnings": r.warnings, "notes": r.notes,
+                    });
+                }
+                row
+            })
             .collect();
         outln!(host, "{}", json(&v)?);
         return Ok(());

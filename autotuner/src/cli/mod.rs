@@ -263,6 +263,12 @@ pub struct ScenarioArgs {
     /// delay, Kalman filter, noise) or ideal (exact z, vz: the paper's loop).
     #[arg(long, value_enum, default_value_t = SensingArg::Realistic)]
     pub sensing: SensingArg,
+    /// Fly a firmware's own altitude loop instead of eq 60's PID: px4 (PX4 v1.15's cascade,
+    /// docs/firmware.md). The gains are then Kp = m MPC_Z_VEL_P_ACC MPC_Z_P, Kd = m
+    /// MPC_Z_VEL_P_ACC, Ki = m MPC_Z_VEL_I_ACC; `tune` searches PX4's documented ranges and
+    /// writes a parameter file that sets every parameter of the loop.
+    #[arg(long, value_enum)]
+    pub firmware: Option<FirmwareArg>,
     /// Noise seeds each evaluation averages over (realistic loop), 1..=1000.
     #[arg(long, default_value_t = 4)]
     pub noise_seeds: usize,
@@ -391,6 +397,9 @@ pub struct TuneArgs {
     /// construction; --kp-bounds and --kd-bounds do not apply).
     #[arg(long, value_enum, default_value_t = GainSpaceArg::Pid)]
     pub gain_space: GainSpaceArg,
+    /// With --firmware: search the firmware's documented ranges, or five times wider.
+    #[arg(long, value_enum, default_value_t = FirmwareRangesArg::Documented)]
+    pub firmware_ranges: FirmwareRangesArg,
     /// Tune Ki too (else it is fixed at --ki).
     #[arg(long)]
     pub tune_ki: bool,
@@ -443,6 +452,22 @@ pub struct TuneArgs {
     /// No progress on stderr.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// A firmware whose altitude loop the controller flies.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FirmwareArg {
+    /// PX4 v1.15's multicopter altitude cascade.
+    Px4,
+}
+
+/// Where `tune --firmware` searches.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FirmwareRangesArg {
+    /// The firmware's documented ranges (what QGroundControl lets a user set).
+    Documented,
+    /// Five times wider on each side: what the documented ranges cost.
+    Wide,
 }
 
 /// The tuner's search space.
@@ -628,6 +653,15 @@ pub struct EvaluateArgs {
     /// Gains (default: the paper's Table 2 gains of each profile).
     #[command(flatten)]
     pub gains: GainArgs,
+    /// Fly a PX4 parameter file (QGroundControl's .params) as PX4's cascade flies it: the
+    /// gains, limits and hover thrust it sets, PX4's defaults for the rest (implies --firmware
+    /// px4; not with --kp/--kd/--ki).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<std::path::PathBuf>,
+    /// With --params: refuse a file that sets a parameter the altitude loop does not have
+    /// (else such names are listed and ignored).
+    #[arg(long, requires = "params")]
+    pub strict_params: bool,
     #[command(flatten)]
     pub backend: BackendArgs,
     #[command(flatten)]

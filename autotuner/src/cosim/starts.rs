@@ -6,7 +6,7 @@
 use crate::error::Result;
 use crate::fmu::{guidance_enum, profile_enum};
 use crate::scenario::{GuidanceMode, Scenario, SensingMode};
-use landing::control::{DerivativeOn, Feedforward, Gains};
+use landing::control::{px4, DerivativeOn, Feedforward, Gains};
 use landing::Vehicle;
 
 /// A start value of one of the FMI types the FMUs use.
@@ -121,7 +121,8 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
     };
     let o = &s.controller;
     let d = &s.land_detector;
-    let controller = vec![
+    let firmware = s.firmware_params(gains)?;
+    let mut controller = vec![
         ("Kp", Start::Real(gains.kp)),
         ("Ki", Start::Real(gains.ki)),
         ("Kd", Start::Real(gains.kd)),
@@ -140,7 +141,14 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
             }),
         ),
         ("anti_windup", Start::Boolean(o.anti_windup)),
-        ("thrust_max", Start::Real(s.thrust_limit())),
+        (
+            "thrust_max",
+            Start::Real(match firmware {
+                None => s.thrust_limit(),
+                // PX4's normalised thrust 1: MPC_THR_MAX carries the margin.
+                Some(_) => s.vehicle.thrust_max(),
+            }),
+        ),
         ("sample_time", Start::Real(s.dt)),
         ("m", Start::Real(s.vehicle.mass)),
         ("g", Start::Real(s.vehicle.g)),
@@ -161,6 +169,10 @@ pub fn starts(s: &Scenario, gains: &Gains, seed: u64) -> Result<Starts> {
         ("t_maybe", Start::Real(d.t_maybe)),
         ("land_impact", Start::Real(d.impact)),
     ];
+    if let Some(p) = firmware {
+        controller.push(("structure", Start::Integer(2)));
+        controller.extend(px4::PARAMS.iter().map(|d| (d.name, Start::Real((d.get)(&p)))));
+    }
     Ok(Starts {
         plant,
         reference,

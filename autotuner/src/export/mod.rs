@@ -28,6 +28,7 @@
 //! to the vehicle's own tuning.
 
 pub mod plot;
+pub mod px4_params;
 pub mod ssp;
 mod typeset;
 
@@ -92,6 +93,9 @@ pub struct ProfileGains {
     pub simulink: Evaluation,
     /// The scenario (JSON).
     pub scenario: serde_json::Value,
+    /// With PX4's cascade in the loop (`--firmware px4`): every parameter of it as tuned, what
+    /// the `.params` file sets.
+    pub firmware: Option<landing::control::px4::Px4Params>,
     /// Closed-loop evaluations spent.
     pub evaluations: u64,
     /// Wall time of the search \[s\].
@@ -111,6 +115,7 @@ impl ProfileGains {
         paper: Option<Evaluation>,
         simulink: Evaluation,
         scenario: serde_json::Value,
+        firmware: Option<landing::control::px4::Px4Params>,
     ) -> Self {
         ProfileGains {
             profile,
@@ -119,6 +124,7 @@ impl ProfileGains {
             paper,
             simulink,
             scenario,
+            firmware,
             evaluations: result.evaluations,
             wall_time_s: result.wall_time_s,
         }
@@ -338,8 +344,41 @@ pub fn px4_parameters(g: &Gains, mass: f64) -> (f64, f64) {
 }
 
 /// A QGroundControl parameter file for one profile, and warnings for values outside PX4's
-/// documented ranges.
+/// documented ranges. Tuned with PX4's cascade in the loop, the file sets every parameter of
+/// it ([`px4_params::write`]); tuned with eq 60, it maps Kp and Kd onto PX4's two gains and
+/// says that PX4 flies something else.
 pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>) {
+    if let Some(p) = &row.firmware {
+        let warnings = p
+            .outside_documented()
+            .into_iter()
+            .map(|(d, v)| {
+                format!(
+                    "{}: {} = {v} is outside PX4's documented range [{}, {}] (written anyway)",
+                    row.profile, d.name, d.min, d.max
+                )
+            })
+            .collect();
+        let predicted = match &row.evaluation.metrics {
+            Some(e) => format!(
+                "predicted: ISE {:.6e} m^2 s, undershoot {:.4} m (`autotuner evaluate --params` on this file flies it)",
+                e.ise, e.undershoot
+            ),
+            None => "predicted: no finite landing (the tuned runs failed)".into(),
+        };
+        let header = [
+            format!(
+                "{}'s altitude cascade tuned for the {} profile by {} {} (m = {} kg)",
+                landing::control::px4::RELEASE,
+                row.profile,
+                t.tool,
+                t.tool_version,
+                t.mass_kg
+            ),
+            predicted,
+        ];
+        return (px4_params::write(p, &header), warnings);
+    }
     let (zp, vp) = px4_parameters(&row.gains, t.mass_kg);
     let warnings = range_warnings(
         row.profile,
@@ -357,6 +396,12 @@ pub fn to_px4_params(t: &GainTable, row: &ProfileGains) -> (String, Vec<String>)
         row.profile, row.gains.kp, row.gains.kd, t.mass_kg, t.tool, t.tool_version
     );
     let _ = writeln!(s, "# MPC_Z_P = Kp/Kd, MPC_Z_VEL_P_ACC = Kd/m");
+    let _ = writeln!(
+        s,
+        "# LESS FAITHFUL than `tune --firmware px4`: these gains were tuned for eq 60's PID; PX4 flies them with \
+         its own integrator, speed and thrust limits and hover thrust at their values on the vehicle \
+         (docs/firmware.md)"
+    );
     let _ = writeln!(s, "#\n# Vehicle-Id Component-Id Name Value Type");
     let _ = writeln!(s, "1\t1\tMPC_Z_P\t{zp:.6}\t9");
     let _ = writeln!(s, "1\t1\tMPC_Z_VEL_P_ACC\t{vp:.6}\t9");
@@ -455,7 +500,8 @@ pub struct Written {
 }
 
 /// Writes `gains.json`, `gains.csv`, `gains.md`, `gains.h`, one PX4 and one ArduPilot parameter
-/// file per profile from `t`, `gains_parrot.m` from `parrot` when given (a tune in the Parrot model's loop,
+/// file per profile from `t` (tuned in PX4's cascade: the PX4 files only, each setting every
+/// parameter of the loop), `gains_parrot.m` from `parrot` when given (a tune in the Parrot model's loop,
 /// see [`to_matlab`]), and the `extra` files (name, bytes: the SSP packages and the plots) to
 /// `dir` (created if missing), atomically as a set.
 pub fn write_all(
@@ -464,12 +510,16 @@ pub fn write_all(
     parrot: Option<&GainTable>,
     extra: Vec<(String, Vec<u8>)>,
 ) -> Result<Written> {
+    // Tuned in PX4's cascade, the gains are PX4's: no eq-60 header, no ArduPilot mapping.
+    let eq60 = t.structure.law == landing::control::LawKind::Pid;
     let mut files = vec![
         ("gains.json".to_string(), to_json(t)?),
         ("gains.csv".to_string(), to_csv(t)),
         ("gains.md".to_string(), to_markdown(t)),
-        ("gains.h".to_string(), to_c_header(t)),
     ];
+    if eq60 {
+        files.push(("gains.h".to_string(), to_c_header(t)));
+    }
     if let Some(parrot) = parrot {
         files.push(("gains_parrot.m".to_string(), to_matlab(parrot)?));
     }
@@ -478,9 +528,11 @@ pub fn write_all(
         let (text, w) = to_px4_params(t, r);
         files.push((format!("gains_{}.params", r.profile), text));
         warnings.extend(w);
-        let (text, w) = to_ardupilot_params(t, r);
-        files.push((format!("gains_{}_ardupilot.parm", r.profile), text));
-        warnings.extend(w);
+        if eq60 {
+            let (text, w) = to_ardupilot_params(t, r);
+            files.push((format!("gains_{}_ardupilot.parm", r.profile), text));
+            warnings.extend(w);
+        }
     }
     let files: Vec<(PathBuf, Vec<u8>)> = files
         .into_iter()

@@ -716,9 +716,11 @@ impl CostMap {
                 "a heat map needs at least 2 points per axis",
             ));
         }
+        // The (Kp, Kd) plane at the given Ki: PX4's integrator too is held (Ki = m MPC_Z_VEL_I_ACC).
         let plane = TuneOptions {
             tune_ki: false,
             ki,
+            px4: opts.px4.map(|p| crate::tune::Px4Space { vel_i_acc: None, ..p }),
             ..*opts
         };
         let grid = grid_search_ticking(ev, &plane, n, tick)?;

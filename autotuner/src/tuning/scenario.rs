@@ -20,7 +20,8 @@
 //! descent to a hover at `h_end` (0.5 m for Table 2), where the detector never arms.
 
 use crate::error::{check_range, Error, Result};
-use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Pid};
+use landing::control::px4::{Px4Altitude, Px4Params};
+use landing::control::{Controller, ControllerOptions, DerivativeOn, Feedforward, Gains, Law, LawKind, Pid};
 use landing::guidance::{Guidance, GuidanceConfig};
 use landing::land_detector::{LandDetector, LandDetectorConfig};
 use landing::profiles::MAX_LAND_SPEED;
@@ -110,6 +111,9 @@ impl GuidanceMode {
 /// firmware file is only right for the structure its target runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct LoopStructure {
+    /// The control law: eq 60's PID, or PX4's cascade (whose own structure makes the
+    /// derivative and feedforward fields moot).
+    pub law: LawKind,
     /// Where the derivative acts.
     pub derivative: DerivativeOn,
     /// The thrust feedforward.
@@ -124,6 +128,7 @@ impl LoopStructure {
     /// added (eq 60), the derivative on the measured velocity, hover feedforward, and the
     /// reference signal the model is given, not replanned in flight.
     pub const PARROT: LoopStructure = LoopStructure {
+        law: LawKind::Pid,
         derivative: DerivativeOn::Measurement,
         feedforward: Feedforward::Hover,
         guidance: GuidanceMode::OpenLoop,
@@ -143,6 +148,15 @@ impl LoopStructure {
             GuidanceMode::OpenLoop => "the profile planned once for the nominal vehicle (open loop)",
             GuidanceMode::Replan => "replanned every period from the estimate (landing::guidance)",
         };
+        if self.law == LawKind::Px4 {
+            return format!(
+                "{}'s altitude cascade: vz_sp = MPC_Z_P e + vz_ref (clamped to the speed limits), \
+                 thrust = MPC_THR_HOVER (1 + (MPC_Z_VEL_P_ACC (vz_sp - vz) + I + az_ref) / g) T_max \
+                 (clamped to [MPC_THR_MIN, MPC_THR_MAX]), I the integral of MPC_Z_VEL_I_ACC (vz_sp - vz); \
+                 reference: {reference}",
+                landing::control::px4::RELEASE
+            );
+        }
         format!("thrust = {ff} + Kp e + Ki int(e) {d}, e = z_ref - z; reference: {reference}")
     }
 }
@@ -281,6 +295,11 @@ pub struct Scenario {
     pub land_speed: f64,
     /// The controller's land detector (armed only in a landing's final descent).
     pub land_detector: LandDetectorConfig,
+    /// The control law: eq 60 (`controller`'s structure) or PX4's cascade.
+    pub law: LawKind,
+    /// PX4's parameters with `law = Px4`: MPC_Z_P, MPC_Z_VEL_P_ACC and MPC_Z_VEL_I_ACC come
+    /// from the gains of each run ([`Px4Params::with_gains`]), the rest from here.
+    pub px4: Px4Params,
 }
 
 impl Scenario {
@@ -335,7 +354,39 @@ impl Scenario {
             flare: FLARE,
             land_speed: LAND_SPEED,
             land_detector: LandDetectorConfig::default(),
+            law: LawKind::Pid,
+            px4: Px4Params::default(),
         }
+    }
+
+    /// This scenario flying PX4's cascade with the limits the tuner sets for it: the nominal
+    /// vehicle's hover thrust m g / T_max, MPC_THR_MAX = `thrust_margin`, and the documented
+    /// bounds that never clip a landing: MPC_THR_MIN at its least (0.05), MPC_Z_VEL_MAX_DN at
+    /// its most (4 m/s); PX4's defaults for the rest, MPC_Z_VEL_D_ACC = 0 among them.
+    pub fn with_px4(&self) -> Scenario {
+        let v = &self.vehicle;
+        let range = |name: &str| landing::control::px4::param(name).map(|p| (p.min, p.max));
+        let (thr_min, _) = range("MPC_THR_MIN").unwrap_or((0.05, 1.0));
+        let (_, vel_dn) = range("MPC_Z_VEL_MAX_DN").unwrap_or((0.5, 4.0));
+        Scenario {
+            law: LawKind::Px4,
+            px4: Px4Params {
+                thr_hover: v.hover_thrust() / v.thrust_max(),
+                thr_max: self.thrust_margin,
+                thr_min,
+                z_vel_max_dn: vel_dn,
+                ..Px4Params::default()
+            },
+            ..self.clone()
+        }
+    }
+
+    /// PX4's parameters a run with `gains` flies (None for eq 60's PID).
+    pub fn firmware_params(&self, gains: &Gains) -> Result<Option<Px4Params>> {
+        Ok(match self.law {
+            LawKind::Pid => None,
+            LawKind::Px4 => Some(self.px4.with_gains(gains, self.vehicle.mass)?),
+        })
     }
 
     /// A landing to the ground (`h_end = 0`): flare, final descent, land detector, motor cut.
@@ -364,6 +415,7 @@ impl Scenario {
     /// The structure of this scenario's loop.
     pub fn structure(&self) -> LoopStructure {
         LoopStructure {
+            law: self.law,
             derivative: self.controller.derivative,
             feedforward: self.controller.feedforward,
             guidance: self.guidance,
@@ -380,6 +432,7 @@ impl Scenario {
                 ..self.controller
             },
             guidance: structure.guidance,
+            law: structure.law,
             ..self.clone()
         }
     }
@@ -411,11 +464,22 @@ impl Scenario {
         self.thrust_margin * self.vehicle.thrust_max()
     }
 
-    /// The controller as flown: [`Scenario::pid`] and the land detector (for the nominal
+    /// The controller as flown: [`Scenario::pid`] (or PX4's cascade with
+    /// [`Scenario::firmware_params`], its normalised thrust 1 the nominal T_max) and the land detector (for the nominal
     /// vehicle's hover thrust), its accelerometer filter starting at `az0` [m/s^2].
     pub fn controller(&self, gains: &Gains, az0: f64) -> Result<Controller> {
+        let law = match self.firmware_params(gains)? {
+            None => Law::Pid(self.pid(gains)?),
+            Some(p) => Law::Px4(Px4Altitude::new(
+                p,
+                self.dt,
+                self.vehicle.mass,
+                self.vehicle.g,
+                self.vehicle.thrust_max(),
+            )?),
+        };
         Ok(Controller {
-            pid: self.pid(gains)?,
+            law,
             detector: LandDetector::new(self.land_detector, self.vehicle.hover_thrust(), self.dt, az0)?,
         })
     }
@@ -711,6 +775,8 @@ impl Scenario {
             "measurement_delay_periods": self.measurement_delay,
             "metric": self.metric.as_str(),
             "controller": self.controller,
+            "law": self.law.as_str(),
+            "px4": (self.law == LawKind::Px4).then_some(self.px4),
             "sensing": self.sensing.as_str(),
             "thrust_margin": self.thrust_margin,
             "chatter_weight": self.chatter_weight,

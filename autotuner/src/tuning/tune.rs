@@ -146,6 +146,10 @@ pub struct Px4Space {
     pub z_p: Interval,
     /// MPC_Z_VEL_P_ACC [(m/s^2)/(m/s)] (PX4's documented range, [2, 15]: searched on a log scale).
     pub vel_p_acc: Interval,
+    /// MPC_Z_VEL_I_ACC [(m/s^2)/m] as a third dimension (PX4's documented range [0.2, 3]), giving
+    /// Ki = m MPC_Z_VEL_I_ACC: the integrator of PX4's own cascade (`--firmware px4`); None:
+    /// Ki is eq 60's (fixed or `tune_ki`).
+    pub vel_i_acc: Option<Interval>,
 }
 
 impl Px4Space {
@@ -157,6 +161,32 @@ impl Px4Space {
             mass,
             z_p: Interval { lo: zl, hi: zh },
             vel_p_acc: Interval { lo: vl, hi: vh },
+            vel_i_acc: None,
+        }
+    }
+
+    /// [`Px4Space::documented`] with PX4's velocity integrator searched in its documented range:
+    /// the search space of PX4's own cascade.
+    pub fn firmware(mass: f64) -> Self {
+        let (il, ih) = landing::control::px4::param("MPC_Z_VEL_I_ACC").map_or((0.2, 3.0), |p| (p.min, p.max));
+        Px4Space {
+            vel_i_acc: Some(Interval { lo: il, hi: ih }),
+            ..Px4Space::documented(mass)
+        }
+    }
+
+    /// This space widened beyond PX4's documented ranges by `factor` (> 1) on each side's
+    /// upper bound and lower bound (MPC_Z_P from 0 to `factor` x 1.5, ...): what the ranges cost.
+    pub fn widened(&self, factor: f64) -> Self {
+        let w = |i: Interval| Interval {
+            lo: i.lo / factor,
+            hi: i.hi * factor,
+        };
+        Px4Space {
+            z_p: w(self.z_p),
+            vel_p_acc: w(self.vel_p_acc),
+            vel_i_acc: self.vel_i_acc.map(w),
+            ..*self
         }
     }
 }
@@ -267,6 +297,16 @@ impl TuneOptions {
             }
             p.z_p.check("MPC_Z_P range")?;
             p.vel_p_acc.check("MPC_Z_VEL_P_ACC range")?;
+            if let Some(i) = &p.vel_i_acc {
+                i.check("MPC_Z_VEL_I_ACC range")?;
+                if self.tune_ki {
+                    return Err(Error::invalid(
+                        "tune_ki",
+                        true,
+                        "does not apply to PX4's cascade, whose integrator MPC_Z_VEL_I_ACC is searched anyway",
+                    ));
+                }
+            }
         }
         if !(self.ki.is_finite() && self.ki >= 0.0) {
             return Err(Error::invalid("ki", self.ki, "must be finite and >= 0"));
@@ -312,9 +352,9 @@ impl TuneOptions {
         }
     }
 
-    /// The dimensions searched: 2 (Kp, Kd), 3 with Ki.
+    /// The dimensions searched: 2 (Kp, Kd), 3 with Ki or PX4's integrator.
     pub(crate) fn dims(&self) -> usize {
-        if self.tune_ki {
+        if self.tune_ki || self.px4.is_some_and(|p| p.vel_i_acc.is_some()) {
             3
         } else {
             2
@@ -336,7 +376,7 @@ impl TuneOptions {
                 Gains {
                     kp: kd * p.z_p.at(s[0]),
                     kd,
-                    ki,
+                    ki: p.vel_i_acc.map_or(ki, |i| p.mass * i.at(s[2])),
                 }
             }
         }
@@ -695,6 +735,7 @@ pub fn tune_profiles_over(
             paper,
             simulink,
             scenario.to_json(),
+            scenario.firmware_params(&result.gains)?,
         ));
         info.get_or_insert_with(|| ev.backend_info());
     }

@@ -195,6 +195,7 @@ impl Backend for FmuBackend {
     }
 
     fn start(&mut self, s: &Scenario, gains: &Gains, seed: u64) -> Result<Started> {
+        let set = &self.set.0;
         if self.used {
             self.plant.reset()?;
             self.reference.reset()?;
@@ -206,9 +207,20 @@ impl Backend for FmuBackend {
         }
         self.used = true;
         let st = crate::starts::starts(s, gains, seed)?;
+        // A controller without the law the scenario names would fly its own (apply skips what
+        // an FMU lacks).
+        if s.law != landing::control::LawKind::Pid && !set.controller.desc.variables.contains_key("structure") {
+            return Err(crate::error::Error::Variable {
+                fmu: self.controller.label.clone(),
+                name: "structure".into(),
+                problem: format!(
+                    "is missing: the scenario flies the {} law, which this controller cannot select",
+                    s.law.as_str()
+                ),
+            });
+        }
         self.pv.vehicle.check(self.plant.label(), &s.plant_vehicle())?;
         self.plant.begin_run(&|| describe_run(s, gains, seed));
-        let set = &self.set.0;
         // The plant holds the controller's command at t = 0, the hover thrust, over the first step.
         Self::apply(&mut *self.plant, &set.plant.desc, &st.plant, &["thrust_cmd"])?;
         Self::apply(&mut self.reference, &set.reference.desc, &st.reference, &[])?;

@@ -21,6 +21,11 @@
 //! back out of saturation. ([`ControllerOptions::anti_windup`] = false disables it, for tests.)
 //!
 //! Units: e \[m\], de [m/s], thrust \[N\]; so Kp [N/m], Ki [N/(m s)], Kd [N s/m].
+//!
+//! [`px4`] holds the other law the controller can fly, PX4's altitude cascade; [`Law`] is
+//! either, and [`Controller`] is a law with the land detector after it.
+
+pub mod px4;
 
 use crate::error::{check_above, Error, Result};
 
@@ -218,24 +223,69 @@ impl Pid {
     }
 }
 
-/// The altitude controller as flown: the PID of eq 60 and, after it, the land detector of
-/// [`crate::land_detector`], which ramps the PID's command down on ground contact and cuts it
+/// Which law a controller flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
+pub enum LawKind {
+    /// The PID of eq 60.
+    #[default]
+    Pid,
+    /// PX4's altitude cascade.
+    Px4,
+}
+
+impl LawKind {
+    /// The lower-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LawKind::Pid => "pid",
+            LawKind::Px4 => "px4",
+        }
+    }
+}
+
+/// The control law: the PID of eq 60 or PX4's altitude cascade.
+#[derive(Debug, Clone)]
+pub enum Law {
+    /// Eq 60.
+    Pid(Pid),
+    /// PX4's cascade ([`px4`]).
+    Px4(px4::Px4Altitude),
+}
+
+impl Law {
+    /// One period's thrust command \[N\] for reference `r` and the measured `z` \[m\], `vz` [m/s].
+    #[inline]
+    pub fn update(&mut self, r: &Reference, z: f64, vz: f64) -> f64 {
+        match self {
+            Law::Pid(p) => p.update(r, z, vz),
+            Law::Px4(c) => c.update(r, z, vz),
+        }
+    }
+}
+
+/// The altitude controller as flown: a control law and, after it, the land detector of
+/// [`crate::land_detector`], which ramps the law's command down on ground contact and cuts it
 /// once landed.
 #[derive(Debug, Clone)]
 pub struct Controller {
-    /// The PID.
-    pub pid: Pid,
+    /// The law.
+    pub law: Law,
     /// The land detector.
     pub detector: crate::land_detector::LandDetector,
 }
 
 impl Controller {
-    /// One period ending at `t_end` \[s\]: the PID's command for reference `r` and the measured
+    /// One period ending at `t_end` \[s\]: the law's command for reference `r` and the measured
     /// `z` \[m\], `vz` [m/s], through the detector with the accelerometer's `az` [m/s^2]. A
-    /// non-finite PID command is returned as it is (the caller refuses it).
+    /// non-finite command is returned as it is (the caller refuses it).
     #[inline]
     pub fn update(&mut self, t_end: f64, r: &Reference, z: f64, vz: f64, az: f64) -> f64 {
-        let u = self.pid.update(r, z, vz);
+        let u = self.law.update(r, z, vz);
         if !u.is_finite() {
             return u;
         }
