@@ -1491,3 +1491,136 @@ fn a_flag_that_another_flag_leaves_unused_is_still_checked() {
     ]);
     assert_eq!(r.code, 0, "{}", r.stderr);
 }
+
+/// `tune --firmware px4 --out` writes a parameter file that sets every parameter of PX4's
+/// cascade, and `evaluate --params` flying that file reports the tuner's figures (the file
+/// holds PX4's 32-bit floats: the figures agree to 1e-4 relative, not bit for bit). The tune
+/// runs through the FMUs (the AltitudeController's `structure = px4`), the evaluation of the
+/// file natively: the two implementations meet here too.
+#[test]
+fn a_px4_tune_flies_the_same_from_its_parameter_file() {
+    let root = scratch();
+    let dir = root.path().join("px4");
+    let Some(fmus) = fmu_dir("2.0") else { return };
+    let r = run(&[
+        "tune",
+        "--firmware",
+        "px4",
+        "--profile",
+        "minimum_energy",
+        "--starts",
+        "2",
+        "--fmu-dir",
+        utf8(&fmus),
+        "--heatmap-grid",
+        "0",
+        "--json",
+        "--out",
+        utf8(&dir),
+    ]);
+    assert_ok(&r);
+    let tuned: serde_json::Value = serde_json::from_str(&r.stdout).expect("json");
+    let row = &tuned["profiles"][0];
+    let file = dir.join("gains_minimum_energy.params");
+    let text = fs::read_to_string(&file).expect("the PX4 file");
+    for p in &landing::control::px4::PARAMS {
+        let line = text.lines().find(|l| l.split('\t').nth(2) == Some(p.name));
+        let value: f32 = line
+            .and_then(|l| l.split('\t').nth(3))
+            .expect(p.name)
+            .parse()
+            .expect("a number");
+        let tuned_value = row["firmware"][p.name.to_lowercase().trim_start_matches("mpc_")]
+            .as_f64()
+            .expect(p.name);
+        assert_eq!(value, tuned_value as f32, "{}", p.name);
+    }
+    assert!(text.contains("MPC_USE_HTE\t0\t6"), "{text}");
+    assert!(
+        !dir.join("gains_minimum_energy_ardupilot.parm").exists(),
+        "no eq-60 mapping for a PX4 tune"
+    );
+    let r = run(&[
+        "evaluate",
+        "--backend",
+        "native",
+        "--profile",
+        "minimum_energy",
+        "--params",
+        utf8(&file),
+        "--strict-params",
+        "--json",
+    ]);
+    assert_ok(&r);
+    assert!(
+        !r.stderr.contains("warning"),
+        "our own file gets no warning: {}",
+        r.stderr
+    );
+    let flown: serde_json::Value = serde_json::from_str(&r.stdout).expect("json");
+    let (a, b) = (&row["evaluation"]["metrics"], &flown[0]["evaluation"]["metrics"]);
+    for key in ["ise", "undershoot", "energy"] {
+        let (x, y) = (a[key].as_f64().expect(key), b[key].as_f64().expect(key));
+        assert!(
+            (x - y).abs() <= 1e-4 * x.abs(),
+            "{key}: tuned {x}, flown from the file {y}"
+        );
+    }
+}
+
+/// A parameter file that cannot be flown as written is refused with its line; values outside
+/// PX4's ranges are flown with a warning naming the range.
+#[test]
+fn evaluate_params_refuses_bad_files_and_warns_out_of_range() {
+    let root = scratch();
+    let cases = [
+        (
+            "bad.params",
+            "1\t1\tMPC_Z_P\tquick\t9\n",
+            "bad.params line 1: value `quick` of MPC_Z_P is not a number",
+        ),
+        ("ap.parm", "PSC_POSZ_P,1.0\nPSC_VELZ_P,5\n", "ArduPilot .parm line"),
+    ];
+    for (name, text, says) in cases {
+        let path = root.path().join(name);
+        fs::write(&path, text).expect("write");
+        let r = run(&[
+            "evaluate",
+            "--backend",
+            "native",
+            "--profile",
+            "minimum_energy",
+            "--params",
+            utf8(&path),
+        ]);
+        assert_eq!(r.code, 2, "{name}: {}", r.stderr);
+        assert!(r.stderr.contains(says), "{name}: {}", r.stderr);
+    }
+    let path = root.path().join("wide.params");
+    fs::write(&path, "1\t1\tMPC_Z_P\t3\t9\n1\t1\tMPC_USE_HTE\t0\t6\n").expect("write");
+    let r = run(&[
+        "evaluate",
+        "--backend",
+        "native",
+        "--profile",
+        "minimum_energy",
+        "--params",
+        utf8(&path),
+    ]);
+    assert_ok(&r);
+    assert!(
+        r.stderr
+            .contains("warning: MPC_Z_P = 3 is outside PX4's documented range [0, 1.5]"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr
+            .contains("note: not in the file, PX4's defaults: MPC_Z_VEL_P_ACC = 4"),
+        "{}",
+        r.stderr
+    );
+    let r = run(&["evaluate", "--params", utf8(&path), "--kp", "1", "--kd", "1"]);
+    assert_eq!(r.code, 2);
+    assert!(r.stderr.contains("--params gives the gains"), "{}", r.stderr);
+}

@@ -600,6 +600,7 @@ mod tests {
 
     fn table() -> GainTable {
         table_in(LoopStructure {
+            law: landing::control::LawKind::Pid,
             derivative: landing::control::DerivativeOn::Error,
             feedforward: landing::control::Feedforward::Reference,
             guidance: crate::scenario::GuidanceMode::Replan,
@@ -642,6 +643,7 @@ mod tests {
                     paper: Some(e.clone()),
                     simulink: e,
                     scenario: serde_json::json!({}),
+                    firmware: None,
                     evaluations: 10,
                     wall_time_s: 0.1,
                 }

@@ -230,8 +230,8 @@ pub fn param(name: &str) -> Option<&'static Param> {
 }
 
 impl Px4Params {
-    /// Checks what the cascade needs to run: every value finite, the gains and speed limits
-    /// >= 0, 0 <= MPC_THR_MIN < MPC_THR_MAX <= 1, 0 < MPC_THR_HOVER <= 1. (PX4's documented
+    /// Checks what the cascade needs to run: every value finite, the gains and speed limits at
+    /// least 0, 0 <= MPC_THR_MIN < MPC_THR_MAX <= 1, 0 < MPC_THR_HOVER <= 1. (PX4's documented
     /// ranges are narrower: [`Px4Params::outside_documented`].)
     pub fn validate(&self) -> Result<()> {
         for d in &PARAMS {
