@@ -760,7 +760,7 @@ impl Scenario {
     /// The scenario as JSON (for `gains.json`).
     pub fn to_json(&self) -> serde_json::Value {
         let v = &self.vehicle;
-        serde_json::json!({
+        let mut json = serde_json::json!({
             "profile": self.profile.as_str(),
             "beta": self.beta,
             "t_land_s": self.t_land,
@@ -775,8 +775,6 @@ impl Scenario {
             "measurement_delay_periods": self.measurement_delay,
             "metric": self.metric.as_str(),
             "controller": self.controller,
-            "law": self.law.as_str(),
-            "px4": (self.law == LawKind::Px4).then_some(self.px4),
             "sensing": self.sensing.as_str(),
             "thrust_margin": self.thrust_margin,
             "chatter_weight": self.chatter_weight,
@@ -813,7 +811,14 @@ impl Scenario {
                 "r_m": v.r, "omega_max_rad_s": v.omega_max, "omega_min_rad_s": v.omega_min,
                 "n_rotors": v.n_rotors, "eta": v.eta, "tau_motor_s": v.tau_motor,
             },
-        })
+        });
+        // Only PX4's law adds its keys: an eq-60 scenario's JSON (and the method study's
+        // reference grids keyed by it) stays as it was.
+        if self.law == LawKind::Px4 {
+            json["law"] = self.law.as_str().into();
+            json["px4"] = serde_json::to_value(self.px4).unwrap_or_default();
+        }
+        json
     }
 }
 
