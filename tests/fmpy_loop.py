@@ -115,7 +115,7 @@ class Loop:
         self.omega_max = float(starts["omega_max"])
 
     def run(self, profile, kp, kd, ki=0.01, realistic=True, seed=1, h_start=2.0, h_end=0.5, t_start=1.0,
-            tail=2.0, dt=0.005, controller="fmu", record=True, reserve=None, parrot=False):
+            tail=2.0, dt=0.005, controller="fmu", record=True, reserve=None, parrot=False, px4=None):
         """One run; returns (rows as `autotuner simulate` writes them, metrics). With
         `record=False` it reads per period only what the loop needs (plant z, vz, az; the
         estimate z_est, vz_est and the accelerometer), as the tuner's own loop does, and
@@ -123,6 +123,8 @@ class Loop:
         share of T_max); a reserve in (0, 1] the replanning guidance, fed the estimate, the
         accelerometer and the command held over each step. `parrot=True`: the Parrot model's
         loop (hover feedforward, derivative on the measurement; the open-loop reference).
+        `px4`: a dict of PX4 parameters (MPC_*): the controller FMU flies PX4's cascade
+        (`structure = px4`, `thrust_max` the plant's whole T_max, the gains unused).
 
         `h_end = 0` is a landing to the ground: the reference's profile ends at the flare
         height FLARE and descends from there at LAND_SPEED (its `land_speed`), the controller's
@@ -171,8 +173,12 @@ class Loop:
             step_s = self.sensing.fmu.doStep
             sonar, z_seen, vz_seen, az_seen = read_s()
         if controller == "fmu":
-            self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic and not parrot else 1,
-                                  derivative=2 if parrot else 1, thrust_max=t_max, sample_time=dt)
+            if px4 is not None:
+                self.controller.setup(structure=2, thrust_max=self.plant.getter("T_max")()[0], sample_time=dt,
+                                      **px4)
+            else:
+                self.controller.setup(Kp=kp, Ki=ki, Kd=kd, feedforward=2 if realistic and not parrot else 1,
+                                      derivative=2 if parrot else 1, thrust_max=t_max, sample_time=dt)
             put_c = self.controller.setter("z_ref", "vz_ref", "thrust_ff", "z", "vz", "az_meas")
             read_c = self.controller.getter("thrust_cmd")
             step_c = self.controller.fmu.doStep

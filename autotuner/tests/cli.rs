@@ -1581,10 +1581,10 @@ fn evaluate_params_refuses_bad_files_and_warns_out_of_range() {
         ),
         ("ap.parm", "PSC_POSZ_P,1.0\nPSC_VELZ_P,5\n", "ArduPilot .parm line"),
     ];
-    for (name, text, says) in cases {
+    let evaluate = |name: &str, text: &str| {
         let path = root.path().join(name);
         fs::write(&path, text).expect("write");
-        let r = run(&[
+        run(&[
             "evaluate",
             "--backend",
             "native",
@@ -1592,21 +1592,14 @@ fn evaluate_params_refuses_bad_files_and_warns_out_of_range() {
             "minimum_energy",
             "--params",
             utf8(&path),
-        ]);
+        ])
+    };
+    for (name, text, says) in cases {
+        let r = evaluate(name, text);
         assert_eq!(r.code, 2, "{name}: {}", r.stderr);
         assert!(r.stderr.contains(says), "{name}: {}", r.stderr);
     }
-    let path = root.path().join("wide.params");
-    fs::write(&path, "1\t1\tMPC_Z_P\t3\t9\n1\t1\tMPC_USE_HTE\t0\t6\n").expect("write");
-    let r = run(&[
-        "evaluate",
-        "--backend",
-        "native",
-        "--profile",
-        "minimum_energy",
-        "--params",
-        utf8(&path),
-    ]);
+    let r = evaluate("wide.params", "1\t1\tMPC_Z_P\t3\t9\n1\t1\tMPC_USE_HTE\t0\t6\n");
     assert_ok(&r);
     assert!(
         r.stderr
@@ -1620,7 +1613,53 @@ fn evaluate_params_refuses_bad_files_and_warns_out_of_range() {
         "{}",
         r.stderr
     );
+    let path = root.path().join("wide.params");
     let r = run(&["evaluate", "--params", utf8(&path), "--kp", "1", "--kd", "1"]);
     assert_eq!(r.code, 2);
     assert!(r.stderr.contains("--params gives the gains"), "{}", r.stderr);
+}
+
+/// The firmware flags where they do not apply are refused, naming the flag, not ignored.
+#[test]
+fn firmware_flags_where_they_do_not_apply_are_refused() {
+    let root = scratch();
+    let file = root.path().join("f.params");
+    fs::write(&file, "1\t1\tMPC_Z_P\t1\t9\n").expect("write");
+    for (args, named) in [
+        (
+            &["tune", "--backend", "native", "--firmware-ranges", "wide"][..],
+            "--firmware-ranges",
+        ),
+        (
+            &[
+                "evaluate",
+                "--backend",
+                "native",
+                "--params",
+                utf8(&file),
+                "--feedforward",
+                "hover",
+            ],
+            "--feedforward",
+        ),
+        (
+            &[
+                "tune",
+                "--backend",
+                "native",
+                "--firmware",
+                "px4",
+                "--feedforward",
+                "hover",
+            ],
+            "--feedforward",
+        ),
+        (
+            &["schedule", "--backend", "native", "--firmware", "px4"],
+            "--firmware px4",
+        ),
+    ] {
+        let r = run(args);
+        assert_fails(&r, 2, named, &[]);
+    }
 }

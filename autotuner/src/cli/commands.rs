@@ -388,7 +388,7 @@ fn bound_notes(g: &Gains, opts: &TuneOptions) -> Vec<String> {
                 ("MPC_Z_VEL_P_ACC", flag, g.kd / p.mass, p.vel_p_acc),
             ];
             if let Some(i) = p.vel_i_acc {
-                v.push(("MPC_Z_VEL_I_ACC", "firmware px4", g.ki / p.mass, i));
+                v.push(("MPC_Z_VEL_I_ACC", flag, g.ki / p.mass, i));
             }
             v
         }
@@ -423,6 +423,11 @@ type NamedFiles = Vec<(String, Vec<u8>)>;
 pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
     let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
+    if a.firmware_ranges.is_some() && base.law != LawKind::Px4 {
+        return Err(Failure::Usage(
+            "--firmware-ranges applies to --firmware px4 (eq 60's box is --kp-bounds, --kd-bounds)".into(),
+        ));
+    }
     for &k in &kinds {
         scenario(k, &a.scenario)?;
     }
@@ -435,8 +440,8 @@ pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
         },
         px4: match (base.law, a.gain_space) {
             (LawKind::Px4, _) => Some(match a.firmware_ranges {
-                FirmwareRangesArg::Documented => tune::Px4Space::firmware(base.vehicle.mass),
-                FirmwareRangesArg::Wide => tune::Px4Space::firmware(base.vehicle.mass).widened(5.0),
+                None | Some(FirmwareRangesArg::Documented) => tune::Px4Space::firmware(base.vehicle.mass),
+                Some(FirmwareRangesArg::Wide) => tune::Px4Space::firmware(base.vehicle.mass).widened(5.0),
             }),
             (LawKind::Pid, GainSpaceArg::Px4) => Some(tune::Px4Space::documented(base.vehicle.mass)),
             (LawKind::Pid, GainSpaceArg::Pid) => None,
@@ -583,12 +588,20 @@ pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
             table.clone()
         } else {
             let parrot_base = base.with_structure(LoopStructure::PARROT);
+            // The Parrot model's loop is eq 60's PID: a PX4 tune's box (Ki = m MPC_Z_VEL_I_ACC)
+            // means nothing there, so it is tuned in the Kp, Kd box.
+            let parrot_opts = match base.law {
+                LawKind::Px4 => TuneOptions { px4: None, ..opts },
+                LawKind::Pid => opts,
+            };
             let parrot = match &robust {
-                None => tune::tune_profiles_over(&parrot_base, &kinds, &opts, nominal_of, watched("Parrot loop")),
+                None => {
+                    tune::tune_profiles_over(&parrot_base, &kinds, &parrot_opts, nominal_of, watched("Parrot loop"))
+                }
                 Some((set, aggregate)) => tune::tune_profiles_over(
                     &parrot_base,
                     &kinds,
-                    &opts,
+                    &parrot_opts,
                     |s| over(s, set, *aggregate),
                     watched("Parrot loop, robust"),
                 ),
@@ -695,10 +708,24 @@ pub fn tune(a: TuneArgs, host: &dyn Host) -> Result<(), Failure> {
     Ok(())
 }
 
+/// Refuses `--firmware` for a command that tunes eq 60's gains only.
+fn eq60_only(command: &str, s: &Scenario) -> Result<(), Failure> {
+    match s.law {
+        LawKind::Pid => Ok(()),
+        law => Err(Failure::Usage(format!(
+            "--firmware {} is not supported by `{command}`, which tunes eq 60's gains; `tune --firmware {}` \
+             tunes that loop",
+            law.as_str(),
+            law.as_str()
+        ))),
+    }
+}
+
 /// `schedule`.
 pub fn schedule(a: ScheduleArgs, host: &dyn Host) -> Result<(), Failure> {
     let kinds = profiles_or(&a.profiles, &tune::DEFAULT_PROFILES);
     let base = scenario(kinds[0], &a.scenario)?;
+    eq60_only("schedule", &base)?;
     let grid = crate::schedule::altitudes(a.altitudes.0, a.altitudes.1, a.alt_step).map_err(fail)?;
     for &k in &kinds {
         for &h in &grid {
@@ -1026,9 +1053,18 @@ pub fn evaluate(a: EvaluateArgs, host: &dyn Host) -> Result<(), Failure> {
     // Checked with or without --validate: a bad value of the set's flags is never ignored.
     let (set, _) = scenario_set(&a.set)?;
     let backend = backend(&a.backend, false, host)?;
+    // A file is flown by PX4's cascade: the scenario's flags are checked as for --firmware px4.
+    let scenario_args = ScenarioArgs {
+        firmware: if file.is_some() {
+            Some(FirmwareArg::Px4)
+        } else {
+            a.scenario.firmware
+        },
+        ..a.scenario.clone()
+    };
     let mut out = Vec::new();
     for kind in profiles_or(&a.profiles, &ProfileKind::CORRECTED) {
-        let mut s = scenario(kind, &a.scenario)?;
+        let mut s = scenario(kind, &scenario_args)?;
         if let Some(read) = &file {
             s.law = LawKind::Px4;
             s.px4 = read.params;
@@ -1276,6 +1312,7 @@ pub fn methods(a: MethodsArgs, host: &dyn Host) -> Result<(), Failure> {
     let mut cases = Vec::new();
     for &k in &kinds {
         let s = scenario(k, &a.scenario)?;
+        eq60_only("methods", &s)?;
         if a.only != Some(CasesArg::Robust) {
             cases.push(Case {
                 profile: k,

@@ -397,9 +397,10 @@ pub struct TuneArgs {
     /// construction; --kp-bounds and --kd-bounds do not apply).
     #[arg(long, value_enum, default_value_t = GainSpaceArg::Pid)]
     pub gain_space: GainSpaceArg,
-    /// With --firmware: search the firmware's documented ranges, or five times wider.
-    #[arg(long, value_enum, default_value_t = FirmwareRangesArg::Documented)]
-    pub firmware_ranges: FirmwareRangesArg,
+    /// With --firmware: search the firmware's documented ranges (the default), or five times
+    /// wider.
+    #[arg(long, value_enum)]
+    pub firmware_ranges: Option<FirmwareRangesArg>,
     /// Tune Ki too (else it is fixed at --ki).
     #[arg(long)]
     pub tune_ki: bool,
