@@ -8,7 +8,7 @@ a command no rule knows fails the test, so nothing shown is skipped.
 
 - **autotuner** (also `target/release/autotuner`, `cargo run --release -p autotuner --` and the
   bare subcommands): the placeholders become values (`P` a profile, `..` a gain, `DIR`, `F`, `G`,
-  `H`, `FILE` files in a temporary directory), `a|b` runs each alternative, `[...]` is included,
+  `H`, `FILE` files in a temporary directory; `--params FILE` a PX4 parameter file), `a|b` runs each alternative, `[...]` is included,
   `<command>` is every subcommand. Then (1) clap parses the shown arguments: with `--help`
   appended the binary exits 0 only if every argument before it parses (clap reads them in order
   and stops at `--help`; an unknown flag or a bad value is an error), and (2) the command runs, in
@@ -137,8 +137,10 @@ def values(args: list[str], tmp, sub: str) -> list[str]:
     thrust.write_text("0.3\n" * 40)
     states = tmp / "states.txt"
     states.write_text("2.0,0.0,0.0\n" * 40)
+    params = tmp / "f.params"
+    params.write_text("1\t1\tMPC_Z_P\t1.5\t9\n1\t1\tMPC_Z_VEL_P_ACC\t12\t9\n1\t1\tMPC_USE_HTE\t0\t6\n")
     given = {"--kp": "2", "--land-speed": "0.15", "--kd": "0.5", "--profile": "minimum_energy", "--h-start": "2", "--heatmap-grid": "2",
-             "--thrust-table": str(thrust), "--states": str(states),
+             "--thrust-table": str(thrust), "--states": str(states), "--params": str(params),
              "--plant-fmu": str(fmu_dir() / "2.0" / "QuadrotorPlant.fmu")}
     outputs = {"--out": str(tmp / ("F.ssp" if sub == "ssp" else "out")), "--csv": str(tmp / "f.csv"),
                "--svg": str(tmp / "g.svg"), "--png": str(tmp / "h.png")}
